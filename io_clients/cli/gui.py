@@ -20,7 +20,10 @@ def _cmd_gui(args) -> int:
     if args.rate <= 0 or args.rate > 200:
         raise ConfigError(f"--rate {args.rate}: give 1 to 200 updates per second")
     config = GuiConfig(host=args.host, port=args.port, token=args.token, system=args.system,
-                       ssp_folder=os.path.abspath(args.ssp_folder) if args.ssp_folder else None, rate=args.rate)
+                       ssp_folder=os.path.abspath(args.ssp_folder) if args.ssp_folder else None, rate=args.rate,
+                       recordings=os.path.abspath(args.recordings))
+    if os.path.exists(config.recordings) and not os.path.isdir(config.recordings):
+        raise ConfigError(f"--recordings {args.recordings}: not a folder")
     try:
         serve(config)
     except GuiError as exc:
@@ -39,5 +42,8 @@ def register(sub) -> None:
     p.add_argument("--token", help="require this token on every request also on loopback (default: a random "
                    "one when --host is not a loopback address)")
     p.add_argument("--ssp-folder", metavar="DIR", help="let the page start the .ssp/.ssd files of DIR (only those)")
+    p.add_argument("--recordings", metavar="DIR", default="recordings",
+                   help="the folder the page records into and plays and compares from (default ./recordings; "
+                   "made on the first recording)")
     p.add_argument("--rate", type=float, default=30.0, help="live updates per second (default 30)")
     p.set_defaults(handler=_cmd_gui)

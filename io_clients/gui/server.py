@@ -15,8 +15,10 @@ traceback):
     POST /api/systems/NAME/release          {"signal": S}
     POST /api/systems/NAME/control          {"command": pause|resume|step|stop|rtf, "n": N, "rtf": F}
     POST /api/start                         {"file": F, "name": N} (F: a file of --ssp-folder)
-    WS   /ws/NAME                           pushes {"type": "snap", ...} at ``rate`` Hz,
-                                            {"type": "stats"} and {"type": "events"} twice a second
+    GET|POST /api/recordings[/start|stop|play|compare]   recordings of --recordings DIR (recordings.py)
+    WS   /ws/NAME?client=ID                 pushes {"type": "snap", ...} at ``rate`` Hz,
+                                            {"type": "stats"} and {"type": "events"} twice a second;
+                                            takes {"type": "write", "values": {S: V}} (the driver station)
 
 Security: bound to a loopback address without a token, only loopback Host names are
 served (no DNS rebinding); with a token (always when bound elsewhere) every request needs
@@ -78,6 +80,7 @@ class GuiConfig:
     system: str | None = None  # the system the page opens first
     ssp_folder: str | None = None  # the only place systems are started from
     rate: float = 30.0  # snapshot pushes per second per WebSocket
+    recordings: str = "recordings"  # the only folder recordings are written to, listed, played and compared from
     started: dict = field(default_factory=dict)  # name -> Popen of the runs started from the page (they
     # run on after this server, as any run: stop them from the page or with `rtcosim stop`)
 
@@ -174,7 +177,10 @@ def create_app(config: GuiConfig):
     from starlette.staticfiles import StaticFiles
     from starlette.websockets import WebSocket, WebSocketDisconnect
 
+    from io_clients.gui import recordings as recmod
+
     systems = Systems()
+    recordings = recmod.Recordings(config.recordings)
 
     def error(msg: str, status: int = 400) -> JSONResponse:
         return JSONResponse({"error": msg}, status_code=status)
@@ -192,7 +198,7 @@ def create_app(config: GuiConfig):
         async def handler(request: Request):
             try:
                 return await fn(request)
-            except (RtdbError, GuiError) as exc:
+            except (RtdbError, GuiError, recmod.RecordingsError) as exc:
                 return error(str(exc))
             except Exception as exc:  # a bug: one line for the page, never a traceback
                 return error(f"internal error ({type(exc).__name__}: {exc})", 500)
@@ -312,9 +318,35 @@ def create_app(config: GuiConfig):
             log.close()
         raise GuiError(f"{file} did not come up within 30 s")
 
+    async def receive(websocket: WebSocket, db) -> None:
+        """The page's writes over the WebSocket (the driver station's, at its frame rate):
+        ``{"type": "write", "values": {signal: value}}``; a refusal comes back once per
+        distinct reason as ``{"type": "error", "source": "write"}``."""
+        said = set()
+        while True:
+            text = await websocket.receive_text()
+            try:
+                msg = json.loads(text)
+            except ValueError:
+                continue
+            if not isinstance(msg, dict) or msg.get("type") != "write" or not isinstance(msg.get("values"), dict):
+                continue
+            for sig, value in msg["values"].items():
+                try:
+                    if not isinstance(value, (int, float, bool)) or isinstance(value, float) and not math.isfinite(value):
+                        raise GuiError(f"{sig}: {value!r} is not a number")
+                    db.write(sig, value)
+                except (RtdbError, GuiError) as exc:
+                    if str(exc) not in said:
+                        said.add(str(exc))
+                        await websocket.send_json({"type": "error", "source": "write", "error": str(exc)})
+
     async def ws(websocket: WebSocket):
         name = websocket.path_params["name"]
+        client = websocket.query_params.get("client") or None
         await websocket.accept()
+        recordings.client_connected(client)
+        receiver = None
         try:
             try:
                 db = systems.get(name)
@@ -325,7 +357,10 @@ def create_app(config: GuiConfig):
             period = 1.0 / config.rate
             next_slow = 0.0
             n_events = -1
+            receiver = asyncio.ensure_future(receive(websocket, db))
             while True:
+                if receiver.done():
+                    return  # the page closed it (or went away)
                 t = time.monotonic()
                 if not db.owner_alive:
                     systems.drop(name)
@@ -346,6 +381,12 @@ def create_app(config: GuiConfig):
                 await asyncio.sleep(max(0.0, period - (time.monotonic() - t)))
         except (WebSocketDisconnect, RuntimeError, OSError):
             return
+        finally:
+            if receiver is not None:
+                receiver.cancel()
+                with contextlib.suppress(BaseException):
+                    await receiver
+            recordings.client_gone(client)
 
     async def forbidden_page(msg: str, scope, receive, send, status=403):
         if scope["type"] == "websocket":
@@ -413,12 +454,14 @@ def create_app(config: GuiConfig):
         Route("/api/systems/{name}/release", guarded(release), methods=["POST"]),
         Route("/api/systems/{name}/control", guarded(control), methods=["POST"]),
         Route("/api/start", guarded(start), methods=["POST"]),
+        *recmod.routes(recordings, guarded, body),
         WebSocketRoute("/ws/{name}", ws),
         Mount("/static", StaticFiles(directory=STATIC)),
     ]
     @contextlib.asynccontextmanager
     async def lifespan(app):
         yield
+        await asyncio.to_thread(recordings.close)
         systems.close()
 
     inner = Starlette(routes=routes, lifespan=lifespan)
@@ -432,6 +475,7 @@ def create_app(config: GuiConfig):
         await inner(scope, receive, send)
 
     app.systems = systems
+    app.recordings = recordings
     return app
 
 

@@ -6,6 +6,20 @@ const $ = sel => document.querySelector(sel);
 const gui = window.gui = {
   system: null, catalog: null, index: {}, snap: null, ws: null, stats: null, events: [],
   plot: null, xy: null, frames: 0, frameTimes: [],
+  // this page's id: the server ends the recordings it started when its tab is closed
+  client: (crypto.randomUUID ? crypto.randomUUID() : String(Math.random()).slice(2) + String(Date.now())),
+  // the other views' hooks (recordings.js, driver.js, topview.js): open(catalog), snap(msg), frame(ts), view(name)
+  hooks: { open: [], snap: [], frame: [], view: [] },
+};
+function runHooks(kind, arg) {
+  for (const f of gui.hooks[kind]) {
+    try { f(arg); } catch (e) { say(`page error in the ${kind} handler: ${e.message}`, "error"); }
+  }
+}
+// a message to the server over the live connection (false: not connected)
+gui.send = msg => {
+  if (!gui.ws || gui.ws.readyState !== WebSocket.OPEN) return false;
+  gui.ws.send(JSON.stringify(msg)); return true;
 };
 
 function fmt(v) {
@@ -81,12 +95,13 @@ async function openSystem(name) {
   gui.plot.clear(); gui.xy.set(null, null); renderLegend();
   const dl = $("#signal-names"); dl.innerHTML = "";
   for (const s of cat.signals) dl.append(el("option", { value: s.name }));
+  runHooks("open", cat);
   connect(name);
 }
 
 function connect(name) {
   const proto = location.protocol === "https:" ? "wss" : "ws";
-  const ws = new WebSocket(`${proto}://${location.host}/ws/${encodeURIComponent(name)}`);
+  const ws = new WebSocket(`${proto}://${location.host}/ws/${encodeURIComponent(name)}?client=${encodeURIComponent(gui.client)}`);
   gui.ws = ws;
   ws.onmessage = ev => {
     if (gui.ws !== ws) return;  // a frame of the system shown before
@@ -94,7 +109,7 @@ function connect(name) {
     if (msg.type === "snap") onSnap(msg);
     else if (msg.type === "stats") onStats(msg);
     else if (msg.type === "events") onEvents(msg.events);
-    else if (msg.type === "error") say(msg.error, "error");
+    else if (msg.type === "error") say(msg.source === "write" ? `driver station: ${msg.error}` : msg.error, "error");
     else if (msg.type === "gone") { setState("gone"); say(msg.error, "error"); }
   };
   ws.onclose = ev => {
@@ -127,6 +142,7 @@ function onSnap(msg) {
     gui.frames++;
   }
   updateSignalValues(); updateDiagramValues(); updateLegend();
+  runHooks("snap", msg);
 }
 
 // ---- run control ---------------------------------------------------------------------------------
@@ -390,10 +406,12 @@ function showView(name) {
   for (const t of document.querySelectorAll(".tab")) t.classList.toggle("active", t.dataset.view === name);
   for (const v of document.querySelectorAll(".view")) v.classList.toggle("active", v.id === `view-${name}`);
   updateSignalValues(); updateDiagramValues();
+  runHooks("view", name);
 }
 
 function frame(ts) {
   if ($("#view-plots").classList.contains("active")) { gui.plot.draw(); gui.xy.draw(); }
+  runHooks("frame", ts);
   gui.frameTimes.push(ts); while (gui.frameTimes.length && ts - gui.frameTimes[0] > 1000) gui.frameTimes.shift();
   requestAnimationFrame(frame);
 }

@@ -1,0 +1,450 @@
+"""``rtcosim gui``: the recordings, driver station, top view and diagram views in a real browser.
+
+Recordings are made of the test system of test_gui.py (Counter ``count`` equals the tick,
+Integrator ``x`` grows by ``u*h`` a tick) into a recordings folder of the test's own; they
+are read back with the project's reader (io_clients.recording.open_recording). The driver
+station, top view and diagram run on the example vehicle (ssp_configs/vehicle, built from
+fmus/ by the ``vehicle`` fixture) at its 1 ms base step in real time: throttle is 0..1,
+steering wheel angle in rad positive to the left, so holding the up arrow must make x grow
+and holding the left arrow too must make the yaw angle psi grow.
+
+Screenshots of each view are kept in the test's tmp folder (printed with ``pytest -s``).
+"""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+import rtdb
+from io_clients.recording import open_recording
+from tests.test_gui import CHROMIUM, Gui, _http, browser, live  # noqa: F401  (fixtures)
+from tests.test_run_control import _start, _wait
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp("recordings")
+
+
+@pytest.fixture(scope="module")
+def gui(live, folder):
+    g = Gui(live[0], "--recordings", folder)
+    yield g
+    g.close()
+
+
+def _page(browser, g, shots, errors_ok=False):
+    context = browser.new_context(viewport={"width": 1400, "height": 900})
+    pg = context.new_page()
+    pg.errors = []
+    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+    pg.on("console", lambda m: pg.errors.append(m.text)
+          if m.type == "error" and "Failed to load resource" not in m.text else None)
+    pg.on("dialog", lambda d: d.accept())
+    pg.shots = shots
+    pg.goto(g.url)
+    pg.wait_for_function("window.gui && window.gui.snap !== null", timeout=20000)
+    return context, pg
+
+
+@pytest.fixture
+def page(browser, gui, tmp_path):  # noqa: F811
+    context, pg = _page(browser, gui, tmp_path)
+    yield pg
+    print(f"\nscreenshots: {tmp_path}")
+    context.close()
+    assert not pg.errors, pg.errors
+
+
+def _tab(pg, view):
+    pg.click(f"nav .tab[data-view={view}]")
+
+
+def _shot(pg, name):
+    pg.wait_for_timeout(300)
+    pg.screenshot(path=str(pg.shots / f"{name}.png"), full_page=True)
+
+
+def _message(pg, words, kind=None):
+    pg.wait_for_function("words => document.querySelector('#message').textContent.includes(words)", arg=words,
+                         timeout=20000)
+    text = pg.locator("#message").inner_text()
+    assert "Traceback" not in text and "\n" not in text, text
+    if kind:
+        assert pg.locator("#message").get_attribute("class") == kind, text
+    return text
+
+
+def _clear_message(pg):
+    pg.evaluate("document.querySelector('#message').textContent = ''")
+
+
+def _record_in_page(pg, file, seconds):
+    _tab(pg, "recordings")
+    pg.fill("#rec-file", file)
+    pg.click("#rec-start")
+    _message(pg, f"into {file}")
+    pg.wait_for_timeout(int(seconds * 1000))
+    pg.click("#rec-stop")
+    _message(pg, "the file is complete", "ok")
+
+
+def _recording(gui, file):
+    status, data = _http(gui, "/api/recordings")
+    assert status == 200
+    return next(r for r in data["recordings"] if r["file"] == file)
+
+
+# ---------------------------------------------------------------------------------------------------
+# recordings
+# ---------------------------------------------------------------------------------------------------
+def test_a_recording_started_in_the_page_is_a_valid_mcap_file_with_its_metadata_listed(page, live, gui, folder):
+    name, db = live
+    _record_in_page(page, "run1", 1.5)
+    path = folder / "run1.mcap"
+    with open_recording(path) as rec:
+        assert rec.complete and not rec.problem and rec.end["end_reason"] == "interrupted"
+        assert rec.system == db.catalog.system and rec.base_step == pytest.approx(0.01)
+        ticks = rec.ticks
+        assert len(ticks) >= 50  # 1.5 s at 100 ticks a second, less what the load costs
+        assert (ticks[1:] - ticks[:-1] == 1).all()  # every tick, none lost
+        assert (rec.values("cnt.count") == ticks).all()  # Counter's count is the tick
+        assert rec.times[0] == pytest.approx(db.catalog.time_of(int(ticks[0])))
+        n = len(ticks)
+    # the list shows it with the reader's figures
+    row = page.locator('#rec-table tr[data-file="run1.mcap"] td')
+    page.wait_for_function("document.querySelector('#rec-table tr[data-file=\"run1.mcap\"] td:nth-child(10)')"
+                           "?.textContent === 'interrupted'")
+    assert row.nth(3).inner_text() == db.catalog.system and int(row.nth(4).inner_text()) == n
+    assert row.nth(9).inner_text() == "interrupted"
+    _shot(page, "recordings")
+
+
+def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, folder, tmp_path):
+    name, db = live
+    _tab(page, "recordings")
+    before = sorted(os.listdir(folder))
+    for bad, words in [("../escape", "without '/' or '..'"), ("sub/dir", "without '/' or '..'"),
+                       ("/tmp/abs", "without '/' or '..'"), ("", "give a file name"),
+                       ("bad name!", "use letters, digits")]:
+        _clear_message(page)
+        page.fill("#rec-file", bad)
+        page.click("#rec-start")
+        _message(page, words, "error")
+    if "run1.mcap" in before:  # never overwritten
+        _clear_message(page)
+        page.fill("#rec-file", "run1.mcap")
+        page.click("#rec-start")
+        _message(page, "already exists", "error")
+    _shot(page, "recordings-bad-name")
+    assert sorted(os.listdir(folder)) == before and not (folder.parent / "escape.mcap").exists()
+    # the player's and compare's numbers
+    if before:
+        _clear_message(page)
+        page.fill("#play-speed", "fast")
+        page.locator(".play-btn").first.click()
+        _message(page, "'fast' is not a number", "error")
+        page.fill("#play-speed", "1")
+        _clear_message(page)
+        page.fill("#cmp-tol", "-1")
+        page.click("#cmp-btn")
+        _message(page, "give a non-negative number", "error")
+        page.fill("#cmp-tol", "0")
+    # through the API too: names outside the folder are refused for every action
+    for path, body in [("/api/recordings/play", {"file": "../x.mcap"}), ("/api/recordings/compare", {"a": "/etc/passwd", "b": "x"}),
+                       ("/api/recordings/start", {"system": name, "file": "..\\x"}),
+                       ("/api/recordings/start", {"system": "nothere", "file": "ok"}),
+                       ("/api/recordings/stop", {"file": "never.mcap"})]:
+        status, r = _http(gui, path, body)
+        assert status == 400 and "\n" not in r["error"] and "Traceback" not in r["error"], r
+
+
+def test_a_closed_tab_ends_its_recording_with_a_complete_file(browser, live, gui, folder, tmp_path):  # noqa: F811
+    context, pg = _page(browser, gui, tmp_path)
+    _tab(pg, "recordings")
+    pg.fill("#rec-file", "closed-tab")
+    pg.click("#rec-start")
+    _message(pg, "into closed-tab.mcap")
+    pg.wait_for_timeout(1000)
+    assert _recording(gui, "closed-tab.mcap")["recording"]
+    context.close()  # the tab goes, mid-recording
+    assert _wait(lambda: not _recording(gui, "closed-tab.mcap")["recording"], timeout=30)
+    with open_recording(folder / "closed-tab.mcap") as rec:
+        assert rec.complete and not rec.problem and rec.end["end_reason"] == "interrupted"
+        assert len(rec.ticks) >= 30 and (rec.values("cnt.count") == rec.ticks).all()
+    r = _recording(gui, "closed-tab.mcap")
+    assert r["complete"] and r["end_reason"] == "interrupted"
+
+
+def test_playback_moves_rtdb_values_with_pause_seek_speed_and_loop(page, live, gui, folder):
+    name, db = live
+    if not (folder / "play-src.mcap").exists():
+        _record_in_page(page, "play-src", 2.0)
+    with open_recording(folder / "play-src.mcap") as rec:
+        t_first, t_last = float(rec.times[0]), float(rec.times[-1])
+        first_tick, last_tick = int(rec.ticks[0]), int(rec.ticks[-1])
+    player = "play-play-src"
+    try:
+        _tab(page, "recordings")
+        page.fill("#play-speed", "1")
+        page.check("#play-loop")
+        page.locator('#rec-table tr[data-file="play-src.mcap"] .play-btn').click()
+        page.wait_for_function(f"window.gui.system === '{player}' && window.gui.snap && window.gui.snap.state === 'running'",
+                               timeout=30000)
+        assert player in rtdb.list_systems()
+        with rtdb.attach(player) as pdb:
+            # the recorded values, published: Counter's count is the recorded tick
+            s0 = pdb.snapshot()
+            assert first_tick <= s0.tick <= last_tick and s0["cnt.count"] == s0.tick
+            assert _wait(lambda: pdb.snapshot().tick != s0.tick, timeout=5)
+            assert not page.locator("#pb-panel").is_hidden()
+            _tab(page, "recordings")
+            _shot(page, "playback")
+            # pause: the published tick holds
+            page.click("#pb-pause")
+            assert _wait(lambda: pdb.snapshot()["play.paused"], timeout=5)
+            held = pdb.snapshot().tick
+            time.sleep(0.3)
+            assert pdb.snapshot().tick == held and pdb.state == "paused"
+            # seek, while paused: the first recorded tick at or after the time asked for
+            t_seek = round(t_first + 0.5 * (t_last - t_first), 2)
+            page.fill("#pb-seek-t", str(t_seek))
+            page.click("#pb-seek-btn")
+            assert _wait(lambda: pdb.snapshot()["play.seek"] == pytest.approx(t_seek), timeout=5)
+            page.click("#pb-resume")
+            assert _wait(lambda: not pdb.snapshot()["play.paused"], timeout=5)
+            s1 = pdb.snapshot()
+            assert s1["play.time"] >= t_seek - 1e-9 and s1.tick >= first_tick + round((t_seek - t_first) / 0.01) - 1
+            # speed 4: the recorded time runs 4x the wall clock, and the loop starts over
+            page.fill("#pb-speed", "4")
+            page.click("#pb-speed-btn")
+            assert _wait(lambda: pdb.snapshot()["play.speed"] == 4.0, timeout=5)
+            a = pdb.snapshot()
+            w0 = time.monotonic()
+            time.sleep(0.25)
+            b = pdb.snapshot()
+            if b["play.loops"] == a["play.loops"]:  # (not across a loop's start)
+                rate = (b["play.time"] - a["play.time"]) / (time.monotonic() - w0)
+                assert 2.0 < rate < 5.0, rate  # 4x, blurred by the poll of the snapshot on a loaded machine
+            assert _wait(lambda: pdb.snapshot()["play.loops"] >= 1, timeout=20)
+            page.wait_for_function("Number(document.querySelector('#pb-loops').textContent) >= 1")
+            page.click("#pb-stop")
+        assert _wait(lambda: player not in rtdb.list_systems(), timeout=20)
+    finally:
+        if player in rtdb.list_systems():
+            with rtdb.attach(player) as pdb:
+                pdb.stop()
+
+
+def test_compare_shows_the_tolerance_report_and_plot(page, live, gui, folder):
+    name, db = live
+    for f in ("cmp-a", "cmp-b"):
+        if not (folder / f"{f}.mcap").exists():
+            _record_in_page(page, f, 1.0)
+    _tab(page, "recordings")
+    page.wait_for_selector('#cmp-a option[value="cmp-a.mcap"]')
+    # a recording against itself: every signal inside a zero tolerance
+    page.select_option("#cmp-a", "cmp-a.mcap")
+    page.select_option("#cmp-b", "cmp-a.mcap")
+    page.click("#cmp-btn")
+    page.wait_for_function("window.gui.rec.lastCompare && window.gui.rec.lastCompare.b === 'cmp-a.mcap'", timeout=60000)
+    r = page.evaluate("window.gui.rec.lastCompare")
+    with open_recording(folder / "cmp-a.mcap") as rec:
+        n_signals = len(rec.names)
+    assert r["failed"] == 0 and r["passed"] == n_signals == page.locator("#cmp-table tbody tr").count()
+    assert all(x["max_abs"] == 0 for x in r["results"])
+    page.wait_for_function("document.querySelector('#cmp-plot').naturalWidth > 100")
+    # two recordings of different stretches of the run: different ticks, a failure (the 'time' row)
+    page.select_option("#cmp-b", "cmp-b.mcap")
+    page.fill("#cmp-signals", "cnt.count,i.x")
+    page.click("#cmp-btn")
+    page.wait_for_function("window.gui.rec.lastCompare.b === 'cmp-b.mcap'", timeout=60000)
+    r = page.evaluate("window.gui.rec.lastCompare")
+    rows = {x["name"]: x for x in r["results"]}
+    assert set(rows) == {"time", "cnt.count", "i.x"} and not rows["time"]["passed"] and r["failed"] >= 1
+    assert "differ in ticks" in rows["time"]["note"]
+    assert page.locator('#cmp-table tr[data-signal="time"] td').nth(6).inner_text() == "FAIL"
+    assert "failed" in page.locator("#cmp-summary").inner_text()
+    page.wait_for_function("document.querySelector('#cmp-plot').naturalWidth > 100")
+    _shot(page, "compare")
+
+
+# ---------------------------------------------------------------------------------------------------
+# the vehicle: diagram, top view, driver station
+# ---------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def vehicle(tmp_path_factory):
+    from orchestrator.fmubuild import build_tree
+
+    build_tree(ROOT)
+    ssp = ROOT / "ssp_configs" / "vehicle.ssp"
+    proc, db, name = _start(ssp, "--stop-time", "none", "--realtime")
+    yield name, db
+    try:
+        db.stop()
+    except rtdb.RtdbError:
+        pass
+    try:
+        proc.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    db.close()
+
+
+@pytest.fixture(scope="module")
+def vgui(vehicle, tmp_path_factory):
+    g = Gui(vehicle[0], "--recordings", tmp_path_factory.mktemp("vrec"))
+    yield g
+    g.close()
+
+
+@pytest.fixture
+def vpage(browser, vgui, tmp_path):  # noqa: F811
+    context, pg = _page(browser, vgui, tmp_path)
+    yield pg
+    print(f"\nscreenshots: {tmp_path}")
+    context.close()
+    assert not pg.errors, pg.errors
+
+
+def _overlap(a, b, pad=0.0):
+    return (a["x"] < b["x"] + b["width"] + pad and b["x"] < a["x"] + a["width"] + pad
+            and a["y"] < b["y"] + b["height"] + pad and b["y"] < a["y"] + a["height"] + pad)
+
+
+def test_the_vehicle_diagram_is_readable_and_coloured_by_a_signal(vpage, vehicle):
+    name, db = vehicle
+    _tab(vpage, "diagram")
+    comps = [c.name for c in db.catalog.components]
+    assert vpage.locator("#diagram .box").count() == len(comps) + 1  # and the system's own connectors
+    vpage.wait_for_function("[...document.querySelectorAll('#diagram .edge text[data-link]')].every(t => t.textContent.includes(' = '))")
+    boxes = vpage.evaluate("[...document.querySelectorAll('#diagram .box')].map(g => { const b = g.getBBox(); "
+                           "const m = g.transform.baseVal.consolidate().matrix; return {n: g.dataset.component, "
+                           "x: b.x + m.e, y: b.y + m.f, width: b.width, height: b.height}; })")
+    labels = vpage.evaluate("[...document.querySelectorAll('#diagram g.edge > rect')].map(r => r.getBBox())"
+                            ".map(b => ({x: b.x, y: b.y, width: b.width, height: b.height}))")
+    view = vpage.evaluate("document.querySelector('#diagram').viewBox.baseVal")
+    for i, a in enumerate(boxes):  # no two components overlap, and every one is inside the drawing
+        assert a["x"] >= 0 and a["y"] >= 0 and a["x"] + a["width"] <= view["width"] + 1
+        assert a["y"] + a["height"] <= view["height"] + 1, a
+        for b in boxes[i + 1:]:
+            assert not _overlap(a, b, pad=10), (a, b)
+    for i, a in enumerate(labels):  # the connections' value labels cover no component and no other label
+        for b in boxes:
+            assert not _overlap(a, b), (a, b)
+        for b in labels[i + 1:]:
+            assert not _overlap(a, b), (a, b)
+    _shot(vpage, "vehicle-diagram")
+    # coloured by vx: the components that have it, on a blue-to-red scale by value
+    vpage.select_option("#color-by", "vx")
+    vpage.wait_for_function("document.querySelector('#diagram .box[data-component=\"chassis\"] .color-value')"
+                            ".textContent.startsWith('vx = ')")
+    fills = dict(vpage.evaluate("[...document.querySelectorAll('#diagram .box')].map(g => [g.dataset.component, "
+                                "g.querySelector('rect').getAttribute('fill')])"))
+    have_vx = {c for c in comps if f"{c}.vx" in {s.name for s in db.catalog.published}}
+    assert have_vx >= {"chassis", "driver", "steering", "brake"}
+    assert all(fills[c].startswith("hsl(") for c in have_vx) and fills["powertrain"] == "#eaeef2"
+    _shot(vpage, "vehicle-diagram-vx")
+
+
+def test_the_top_view_draws_the_pose_interpolated_between_snapshots(vpage, vehicle):
+    name, db = vehicle
+    _tab(vpage, "topview")
+    vpage.wait_for_function("window.gui.topview.shown !== null && window.gui.topview.samples.length > 5")
+    assert vpage.evaluate("window.gui.topview.sig") == {"x": "chassis.x", "y": "chassis.y", "yaw": "chassis.psi"}
+    # between snapshots, the pose drawn lies between the two snapshots around it
+    trace = vpage.evaluate("""() => new Promise(done => { const out = []; const f = () => {
+        const s = window.gui.topview.samples; out.push({shown: window.gui.topview.shown,
+          snaps: s.slice(-3).map(p => ({tick: p.tick, x: p.x}))});
+        if (out.length < 90) requestAnimationFrame(f); else done(out); }; requestAnimationFrame(f); })""")
+    shown_x = [t["shown"]["x"] for t in trace]
+    snaps = {s["tick"]: s["x"] for t in trace for s in t["snaps"]}
+    lo, hi = min(snaps.values()), max(snaps.values())
+    assert all(lo - 1e-9 <= x <= hi + 1e-9 for x in shown_x)  # never ahead of the server, never made up
+    assert all(b >= a - 1e-9 for a, b in zip(shown_x, shown_x[1:]))  # the car creeps forward: x only grows
+    interpolated = [t for t in trace if not t["shown"]["exact"]]
+    assert len(set(shown_x)) > len({t["shown"]["tick"] for t in trace}) or len(interpolated) > 10, \
+        "the view moves only when a snapshot comes"
+    _shot(vpage, "topview")
+    # paused, the view is exactly the server's pose
+    db.pause()
+    db.wait_state("paused")
+    snap = db.snapshot()
+    vpage.wait_for_function(f"window.gui.snap.tick === {snap.tick} && window.gui.topview.shown.exact")
+    shown = vpage.evaluate("window.gui.topview.shown")
+    assert (shown["x"], shown["y"], shown["yaw"]) == (snap["chassis.x"], snap["chassis.y"], snap["chassis.psi"])
+    # the car is drawn (red) at the centre of the canvas (the view follows it)
+    red = vpage.evaluate("""() => { const c = document.querySelector('#topview'), ctx = c.getContext('2d');
+        const d = ctx.getImageData(Math.floor(c.width / 2) - 4, Math.floor(c.height / 2) - 4, 9, 9).data; let n = 0;
+        for (let i = 0; i < d.length; i += 4) if (d[i] > 180 && d[i + 1] < 80 && d[i + 2] < 80) n++; return n; }""")
+    assert red > 20, red
+    db.resume()
+    db.wait_state("running")
+
+
+def test_the_driver_station_keys_move_the_vehicle(vpage, vehicle):
+    name, db = vehicle
+    _tab(vpage, "driver")
+    m = vpage.evaluate("Object.fromEntries(Object.entries(window.gui.driver.map).map(([k, v]) => [k, v.signal]))")
+    assert m == {"throttle": "throttle", "brake": "brake_pedal_force", "steer": "steering_wheel_angle",
+                 "gear": "gear_selector"}
+    # a mapping to a signal that is not there is refused with every problem named
+    vpage.fill('#drv-map input[data-ctl="throttle"][data-key="signal"]', "nope.throttle")
+    vpage.fill('#drv-map input[data-ctl="steer"][data-key="max"]', "lots")
+    vpage.click("#drv-apply")
+    text = _message(vpage, "driver mapping not applied", "error")
+    assert "no signal 'nope.throttle'" in text and "'lots' is not a positive number" in text
+    _shot(vpage, "driver-bad-mapping")
+    vpage.click("#drv-defaults")
+    vpage.check("#drv-enable")
+    s0 = db.snapshot()
+    x0, psi0, v0 = s0["chassis.x"], s0["chassis.psi"], s0["chassis.vx"]
+    # throttle: up arrow held; the pedal rises at its rate limit (1.5 /s), not at once
+    vpage.keyboard.down("ArrowUp")
+    t0 = time.monotonic()
+    assert _wait(lambda: db.snapshot()["throttle"] > 0, timeout=5)
+    early = db.snapshot()["throttle"]
+    assert early <= 1.5 * (time.monotonic() - t0) + 0.05, early
+    assert _wait(lambda: db.snapshot()["throttle"] == 1.0, timeout=5)
+    time.sleep(2.0)
+    s1 = db.snapshot()
+    assert s1["chassis.vx"] > v0 + 1.0 and s1["chassis.x"] > x0 + 2.0  # full throttle: faster, further along x
+    assert abs(s1["chassis.psi"] - psi0) < 0.01  # straight on
+    _shot(vpage, "driver")
+    # left arrow too: the wheel turns left (positive), and so does the car (psi grows)
+    vpage.keyboard.down("ArrowLeft")
+    assert _wait(lambda: db.snapshot()["steering_wheel_angle"] == 3.0, timeout=5)
+    time.sleep(1.5)
+    s2 = db.snapshot()
+    assert s2["chassis.psi"] > s1["chassis.psi"] + 0.1 and s2["chassis.yaw_rate"] > 0
+    vpage.keyboard.up("ArrowLeft")
+    vpage.keyboard.up("ArrowUp")
+    assert _wait(lambda: db.snapshot()["throttle"] == 0 and db.snapshot()["steering_wheel_angle"] == 0, timeout=5)
+    # brake: down arrow; the car slows
+    vpage.keyboard.down("ArrowDown")
+    assert _wait(lambda: db.snapshot()["brake_pedal_force"] == 400.0, timeout=5)
+    va = db.snapshot()["chassis.vx"]
+    time.sleep(0.8)
+    assert db.snapshot()["chassis.vx"] < va - 0.5
+    vpage.keyboard.up("ArrowDown")
+    assert _wait(lambda: db.snapshot()["brake_pedal_force"] == 0, timeout=5)
+    # gear: Q down to N, E back up to D
+    vpage.keyboard.press("q")
+    assert _wait(lambda: db.snapshot()["gear_selector"] == 2, timeout=5)
+    vpage.wait_for_function("document.querySelector('#drv-gear').textContent === 'N'")
+    vpage.keyboard.press("e")
+    assert _wait(lambda: db.snapshot()["gear_selector"] == 3, timeout=5)
+    # unticked, keys do nothing
+    vpage.uncheck("#drv-enable")
+    vpage.keyboard.down("ArrowUp")
+    time.sleep(0.3)
+    vpage.keyboard.up("ArrowUp")
+    assert db.snapshot()["throttle"] == 0
+    assert math.isfinite(db.snapshot()["chassis.x"])
