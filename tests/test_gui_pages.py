@@ -245,11 +245,15 @@ def test_playback_moves_rtdb_values_with_pause_seek_speed_and_loop(page, live, g
 
 def test_compare_shows_the_tolerance_report_and_plot(page, live, gui, folder):
     name, db = live
-    for f in ("cmp-a", "cmp-b"):
-        if not (folder / f"{f}.mcap").exists():
-            _record_in_page(page, f, 1.0)
+    # two recordings of overlapping stretches of the run: a from 0 to 1 s, b from 0.5 to 1.5 s
+    if not (folder / "cmp-b.mcap").exists():
+        for what, body in [("start", {"system": name, "file": "cmp-a"}), ("start", {"system": name, "file": "cmp-b"}),
+                           ("stop", {"file": "cmp-a.mcap"}), ("stop", {"file": "cmp-b.mcap"})]:
+            status, r = _http(gui, f"/api/recordings/{what}", body)
+            assert status == 200, r
+            time.sleep(0.5)
     _tab(page, "recordings")
-    page.wait_for_selector('#cmp-a option[value="cmp-a.mcap"]')
+    page.wait_for_selector('#cmp-a option[value="cmp-a.mcap"]', state="attached")
     # a recording against itself: every signal inside a zero tolerance
     page.select_option("#cmp-a", "cmp-a.mcap")
     page.select_option("#cmp-b", "cmp-a.mcap")
@@ -261,14 +265,16 @@ def test_compare_shows_the_tolerance_report_and_plot(page, live, gui, folder):
     assert r["failed"] == 0 and r["passed"] == n_signals == page.locator("#cmp-table tbody tr").count()
     assert all(x["max_abs"] == 0 for x in r["results"])
     page.wait_for_function("document.querySelector('#cmp-plot').naturalWidth > 100")
-    # two recordings of different stretches of the run: different ticks, a failure (the 'time' row)
+    _shot(page, "compare-same")
+    # the overlapping recordings: equal on their common ticks, but not the same ticks (the 'time' row fails)
     page.select_option("#cmp-b", "cmp-b.mcap")
     page.fill("#cmp-signals", "cnt.count,i.x")
     page.click("#cmp-btn")
     page.wait_for_function("window.gui.rec.lastCompare.b === 'cmp-b.mcap'", timeout=60000)
     r = page.evaluate("window.gui.rec.lastCompare")
     rows = {x["name"]: x for x in r["results"]}
-    assert set(rows) == {"time", "cnt.count", "i.x"} and not rows["time"]["passed"] and r["failed"] >= 1
+    assert set(rows) == {"time", "cnt.count", "i.x"} and not rows["time"]["passed"] and r["failed"] == 1
+    assert rows["cnt.count"]["passed"] and rows["cnt.count"]["max_abs"] == 0 and rows["cnt.count"]["points"] >= 20
     assert "differ in ticks" in rows["time"]["note"]
     assert page.locator('#cmp-table tr[data-signal="time"] td').nth(6).inner_text() == "FAIL"
     assert "failed" in page.locator("#cmp-summary").inner_text()

@@ -323,7 +323,7 @@ class Recordings:
                         with open(out, "rb") as fh:
                             png = base64.b64encode(fh.read()).decode("ascii")
                     except RecordingError as exc:
-                        notes.append(f"no plot: {exc}")
+                        notes.append(f"no plot: {str(exc).replace(out + ': ', '')}")
         except RecordingError as exc:
             raise RecordingsError(str(exc).replace(self.folder + os.sep, "")) from None
 
