@@ -329,14 +329,17 @@ def test_the_vehicle_diagram_is_readable_and_coloured_by_a_signal(vpage, vehicle
     name, db = vehicle
     _tab(vpage, "diagram")
     comps = [c.name for c in db.catalog.components]
-    assert vpage.locator("#diagram .box").count() == len(comps) + 1  # and the system's own connectors
+    boxes = vpage.locator("#diagram .box").evaluate_all("gs => gs.map(g => g.dataset.component)")
+    assert sorted(boxes) == sorted(comps + ["(system inputs)", "(system outputs)"])
     vpage.wait_for_function("[...document.querySelectorAll('#diagram .edge text[data-link]')].every(t => t.textContent.includes(' = '))")
     boxes = vpage.evaluate("[...document.querySelectorAll('#diagram .box')].map(g => { const b = g.getBBox(); "
                            "const m = g.transform.baseVal.consolidate().matrix; return {n: g.dataset.component, "
                            "x: b.x + m.e, y: b.y + m.f, width: b.width, height: b.height}; })")
-    labels = vpage.evaluate("[...document.querySelectorAll('#diagram g.edge > rect')].map(r => r.getBBox())"
+    labels = vpage.evaluate("[...document.querySelectorAll('#diagram g.edge > rect.label-bg')].map(r => r.getBBox())"
                             ".map(b => ({x: b.x, y: b.y, width: b.width, height: b.height}))")
-    view = vpage.evaluate("document.querySelector('#diagram').viewBox.baseVal")
+    view = vpage.evaluate("(() => { const v = document.querySelector('#diagram').viewBox.baseVal; "
+                          "return {width: v.width, height: v.height}; })()")
+    _shot(vpage, "vehicle-diagram")
     for i, a in enumerate(boxes):  # no two components overlap, and every one is inside the drawing
         assert a["x"] >= 0 and a["y"] >= 0 and a["x"] + a["width"] <= view["width"] + 1
         assert a["y"] + a["height"] <= view["height"] + 1, a
@@ -347,7 +350,6 @@ def test_the_vehicle_diagram_is_readable_and_coloured_by_a_signal(vpage, vehicle
             assert not _overlap(a, b), (a, b)
         for b in labels[i + 1:]:
             assert not _overlap(a, b), (a, b)
-    _shot(vpage, "vehicle-diagram")
     # coloured by vx: the components that have it, on a blue-to-red scale by value
     vpage.select_option("#color-by", "vx")
     vpage.wait_for_function("document.querySelector('#diagram .box[data-component=\"chassis\"] .color-value')"
