@@ -8,7 +8,8 @@ fmus/ by the ``vehicle`` fixture) at its 1 ms base step in real time: throttle i
 steering wheel angle in rad positive to the left, so holding the up arrow must make x grow
 and holding the left arrow too must make the yaw angle psi grow.
 
-Screenshots of each view are kept in the test's tmp folder (printed with ``pytest -s``).
+Screenshots of each view are kept as artifacts in build/gui-screenshots/TEST/ (pytest's own
+tmp folders are pruned by later runs; ``pytest -s`` prints the folder).
 """
 from __future__ import annotations
 
@@ -26,6 +27,15 @@ from tests.test_gui import CHROMIUM, Gui, _http, browser, live  # noqa: F401  (f
 from tests.test_run_control import _start, _wait
 
 ROOT = Path(__file__).resolve().parents[1]
+ARTIFACTS = ROOT / "build" / "gui-screenshots"
+
+
+def _shots_folder(request) -> Path:
+    path = ARTIFACTS / request.node.name
+    path.mkdir(parents=True, exist_ok=True)
+    for old in path.glob("*.png"):
+        old.unlink()
+    return path
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +65,8 @@ def _page(browser, g, shots, errors_ok=False):
 
 
 @pytest.fixture
-def page(browser, gui, tmp_path):  # noqa: F811
+def page(browser, gui, request):  # noqa: F811
+    tmp_path = _shots_folder(request)
     context, pg = _page(browser, gui, tmp_path)
     yield pg
     print(f"\nscreenshots: {tmp_path}")
@@ -166,14 +177,15 @@ def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, fo
         assert status == 400 and "\n" not in r["error"] and "Traceback" not in r["error"], r
 
 
-def test_a_closed_tab_ends_its_recording_with_a_complete_file(browser, live, gui, folder, tmp_path):  # noqa: F811
-    context, pg = _page(browser, gui, tmp_path)
+def test_a_closed_tab_ends_its_recording_with_a_complete_file(browser, live, gui, folder, request):  # noqa: F811
+    context, pg = _page(browser, gui, _shots_folder(request))
     _tab(pg, "recordings")
     pg.fill("#rec-file", "closed-tab")
     pg.click("#rec-start")
     _message(pg, "into closed-tab.mcap")
     pg.wait_for_timeout(1000)
     assert _recording(gui, "closed-tab.mcap")["recording"]
+    _shot(pg, "recording-before-the-tab-closes")
     context.close()  # the tab goes, mid-recording
     assert _wait(lambda: not _recording(gui, "closed-tab.mcap")["recording"], timeout=30)
     with open_recording(folder / "closed-tab.mcap") as rec:
@@ -312,7 +324,8 @@ def vgui(vehicle, tmp_path_factory):
 
 
 @pytest.fixture
-def vpage(browser, vgui, tmp_path):  # noqa: F811
+def vpage(browser, vgui, request):  # noqa: F811
+    tmp_path = _shots_folder(request)
     context, pg = _page(browser, vgui, tmp_path)
     yield pg
     print(f"\nscreenshots: {tmp_path}")
@@ -428,19 +441,25 @@ def test_the_driver_station_keys_move_the_vehicle(vpage, vehicle):
     _shot(vpage, "driver")
     # left arrow too: the wheel turns left (positive), and so does the car (psi grows)
     vpage.keyboard.down("ArrowLeft")
-    assert _wait(lambda: db.snapshot()["steering_wheel_angle"] == 3.0, timeout=5)
+    assert _wait(lambda: db.snapshot()["steering_wheel_angle"] == 1.0, timeout=5)
     time.sleep(1.5)
     s2 = db.snapshot()
     assert s2["chassis.psi"] > s1["chassis.psi"] + 0.1 and s2["chassis.yaw_rate"] > 0
+    _tab(vpage, "topview")
+    vpage.fill("#tv-width", "120")
+    _shot(vpage, "topview-turning-left")  # the trail bends left (up on the screen)
+    shown = vpage.evaluate("window.gui.topview.shown")
+    assert shown["yaw"] > 0.1 and shown["y"] > 0
+    _tab(vpage, "driver")
     vpage.keyboard.up("ArrowLeft")
     vpage.keyboard.up("ArrowUp")
     assert _wait(lambda: db.snapshot()["throttle"] == 0 and db.snapshot()["steering_wheel_angle"] == 0, timeout=5)
     # brake: down arrow; the car slows
     vpage.keyboard.down("ArrowDown")
     assert _wait(lambda: db.snapshot()["brake_pedal_force"] == 400.0, timeout=5)
-    va = db.snapshot()["chassis.vx"]
+    va = db.snapshot()["chassis.speed"]
     time.sleep(0.8)
-    assert db.snapshot()["chassis.vx"] < va - 0.5
+    assert db.snapshot()["chassis.speed"] < va - 0.5
     vpage.keyboard.up("ArrowDown")
     assert _wait(lambda: db.snapshot()["brake_pedal_force"] == 0, timeout=5)
     # gear: Q down to N, E back up to D
@@ -456,3 +475,40 @@ def test_the_driver_station_keys_move_the_vehicle(vpage, vehicle):
     vpage.keyboard.up("ArrowUp")
     assert db.snapshot()["throttle"] == 0
     assert math.isfinite(db.snapshot()["chassis.x"])
+
+
+def test_a_gamepad_maps_to_the_same_controls(browser, vgui, vehicle, request):  # noqa: F811
+    """No gamepad can be plugged into this machine: the page's navigator.getGamepads() is
+    given one standard-mapping pad whose buttons and axes the test sets (the Gamepad API's
+    own objects, read by the page's code as from a real pad)."""
+    name, db = vehicle
+    context = browser.new_context(viewport={"width": 1400, "height": 900})
+    context.add_init_script("""
+        window.testPad = { id: 'test pad (STANDARD GAMEPAD)', connected: true, mapping: 'standard',
+          axes: [0, 0, 0, 0], buttons: Array.from({ length: 17 }, () => ({ value: 0, pressed: false })) };
+        navigator.getGamepads = () => [window.testPad];""")
+    pg = context.new_page()
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    try:
+        pg.goto(vgui.url)
+        pg.wait_for_function("window.gui && window.gui.snap !== null", timeout=20000)
+        _tab(pg, "driver")
+        pg.check("#drv-enable")
+        pg.wait_for_function("document.querySelector('#drv-pad').textContent.includes('test pad')")
+        s0 = db.snapshot()
+        pg.evaluate("window.testPad.buttons[7] = { value: 0.5, pressed: true }")  # right trigger half way
+        assert _wait(lambda: db.snapshot()["throttle"] == 0.5, timeout=5)
+        pg.evaluate("window.testPad.axes[0] = -1")  # left stick full left: steer left, positive
+        assert _wait(lambda: db.snapshot()["steering_wheel_angle"] == 1.0, timeout=5)
+        pg.evaluate("window.testPad.buttons[4] = { value: 1, pressed: true }")  # left bumper: one gear down
+        assert _wait(lambda: db.snapshot()["gear_selector"] == s0["gear_selector"] - 1, timeout=5)
+        pg.evaluate("window.testPad.buttons[4] = { value: 0, pressed: false }; window.testPad.buttons[5] = "
+                    "{ value: 1, pressed: true }")
+        assert _wait(lambda: db.snapshot()["gear_selector"] == s0["gear_selector"], timeout=5)
+        pg.screenshot(path=str(_shots_folder(request) / "driver-gamepad.png"))
+        pg.evaluate("window.testPad.axes[0] = 0; window.testPad.buttons[7] = { value: 0, pressed: false }")
+        assert _wait(lambda: db.snapshot()["throttle"] == 0 and db.snapshot()["steering_wheel_angle"] == 0, timeout=5)
+    finally:
+        context.close()
+    assert not errors, errors

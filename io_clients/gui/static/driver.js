@@ -10,7 +10,8 @@ const DRIVER_DEFAULTS = {
   throttle: { signal: "throttle", max: 1, up: 1.5, down: 3, keys: "ArrowUp / W", pad: "right trigger (button 7)" },
   brake: { signal: "brake_pedal_force", max: 400, up: 1200, down: 2400, keys: "ArrowDown / S",
            pad: "left trigger (button 6)" },
-  steer: { signal: "steering_wheel_angle", max: 3, up: 3, down: 4, keys: "ArrowLeft / A (left), ArrowRight / D",
+  // 1 rad at the wheel is 3.8 deg at the road wheels (steering ratio 15.1): ~0.35 g at 50 km/h
+  steer: { signal: "steering_wheel_angle", max: 1, up: 1.5, down: 3, keys: "ArrowLeft / A (left), ArrowRight / D",
            pad: "left stick x (axis 0)" },
   gear: { signal: "gear_selector", max: 3, up: 0, down: 0, keys: "E up, Q down (P R N D)",
           pad: "bumpers (buttons 5 up, 4 down)" },
