@@ -154,6 +154,13 @@ def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, fo
         page.fill("#rec-file", "run1.mcap")
         page.click("#rec-start")
         _message(page, "already exists", "error")
+    _clear_message(page)
+    page.fill("#rec-file", "no-such-signals")
+    page.fill("#rec-signals", "nope.*")
+    page.click("#rec-start")
+    text = _message(page, "recording no-such-signals.mcap did not start", "error")
+    assert "nope.*" in text
+    page.fill("#rec-signals", "")
     _shot(page, "recordings-bad-name")
     assert sorted(os.listdir(folder)) == before and not (folder.parent / "escape.mcap").exists()
     # the player's and compare's numbers
@@ -168,6 +175,13 @@ def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, fo
         page.click("#cmp-btn")
         _message(page, "give a non-negative number", "error")
         page.fill("#cmp-tol", "0")
+    # the top view's and driver station's signal names
+    _tab(page, "topview")
+    _clear_message(page)
+    page.fill("#tv-x", "nope.x")
+    page.click("#tv-set")
+    _message(page, "top view: x: no signal 'nope.x'", "error")
+    _shot(page, "topview-bad-signal")
     # through the API too: names outside the folder are refused for every action
     for path, body in [("/api/recordings/play", {"file": "../x.mcap"}), ("/api/recordings/compare", {"a": "/etc/passwd", "b": "x"}),
                        ("/api/recordings/start", {"system": name, "file": "..\\x"}),
@@ -512,3 +526,16 @@ def test_a_gamepad_maps_to_the_same_controls(browser, vgui, vehicle, request):  
     finally:
         context.close()
     assert not errors, errors
+
+
+def test_the_servers_end_ends_its_recordings_with_complete_files(live, tmp_path):
+    name, db = live
+    g = Gui(name, "--recordings", tmp_path)
+    try:
+        status, r = _http(g, "/api/recordings/start", {"system": name, "file": "server-end"})
+        assert status == 200, r
+        time.sleep(0.5)
+    finally:
+        g.close()  # SIGTERM: the server stops its recorders before it goes
+    with open_recording(tmp_path / "server-end.mcap") as rec:
+        assert rec.complete and not rec.problem and rec.end["end_reason"] == "interrupted" and len(rec.ticks) > 0
