@@ -140,7 +140,12 @@ def test_a_recording_started_in_the_page_is_a_valid_mcap_file_with_its_metadata_
 
 def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, folder, tmp_path):
     name, db = live
+    if not any(f.endswith(".mcap") for f in os.listdir(folder)):  # one to play and to refuse overwriting
+        assert _http(gui, "/api/recordings/start", {"system": name, "file": "run1"})[0] == 200
+        time.sleep(0.3)
+        assert _http(gui, "/api/recordings/stop", {"file": "run1.mcap"})[0] == 200
     _tab(page, "recordings")
+    page.wait_for_selector(".play-btn")
     before = sorted(os.listdir(folder))
     for bad, words in [("../escape", "without '/' or '..'"), ("sub/dir", "without '/' or '..'"),
                        ("/tmp/abs", "without '/' or '..'"), ("", "give a file name"),
@@ -149,7 +154,7 @@ def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, fo
         page.fill("#rec-file", bad)
         page.click("#rec-start")
         _message(page, words, "error")
-    if "run1.mcap" in before:  # never overwritten
+    if "run1.mcap" in before:  # never overwritten (else another test's recordings are there)
         _clear_message(page)
         page.fill("#rec-file", "run1.mcap")
         page.click("#rec-start")
@@ -164,17 +169,16 @@ def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, fo
     _shot(page, "recordings-bad-name")
     assert sorted(os.listdir(folder)) == before and not (folder.parent / "escape.mcap").exists()
     # the player's and compare's numbers
-    if before:
-        _clear_message(page)
-        page.fill("#play-speed", "fast")
-        page.locator(".play-btn").first.click()
-        _message(page, "'fast' is not a number", "error")
-        page.fill("#play-speed", "1")
-        _clear_message(page)
-        page.fill("#cmp-tol", "-1")
-        page.click("#cmp-btn")
-        _message(page, "give a non-negative number", "error")
-        page.fill("#cmp-tol", "0")
+    _clear_message(page)
+    page.fill("#play-speed", "fast")
+    page.locator(".play-btn").first.click()
+    _message(page, "'fast' is not a number", "error")
+    page.fill("#play-speed", "1")
+    _clear_message(page)
+    page.fill("#cmp-tol", "-1")
+    page.click("#cmp-btn")
+    _message(page, "give a non-negative number", "error")
+    page.fill("#cmp-tol", "0")
     # the top view's and driver station's signal names
     _tab(page, "topview")
     _clear_message(page)
