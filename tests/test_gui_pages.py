@@ -11,8 +11,10 @@ and holding the left arrow too must make the yaw angle psi grow.
 Screenshots of each view are kept as artifacts in build/gui-screenshots/TEST/ (pytest's own
 tmp folders are pruned by later runs; ``pytest -s`` prints the folder).
 """
+# ruff: noqa: F811  (the fixtures imported from test_gui are parameters here)
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import subprocess
@@ -23,7 +25,7 @@ import pytest
 
 import rtdb
 from io_clients.recording import open_recording
-from tests.test_gui import CHROMIUM, Gui, _http, browser, live  # noqa: F401  (fixtures)
+from tests.test_gui import Gui, _http, browser, live  # noqa: F401  (fixtures)
 from tests.test_run_control import _start, _wait
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,7 +67,7 @@ def _page(browser, g, shots, errors_ok=False):
 
 
 @pytest.fixture
-def page(browser, gui, request):  # noqa: F811
+def page(browser, gui, request):
     tmp_path = _shots_folder(request)
     context, pg = _page(browser, gui, tmp_path)
     yield pg
@@ -117,7 +119,7 @@ def _recording(gui, file):
 # recordings
 # ---------------------------------------------------------------------------------------------------
 def test_a_recording_started_in_the_page_is_a_valid_mcap_file_with_its_metadata_listed(page, live, gui, folder):
-    name, db = live
+    _name, db = live
     _record_in_page(page, "run1", 1.5)
     path = folder / "run1.mcap"
     with open_recording(path) as rec:
@@ -138,8 +140,8 @@ def test_a_recording_started_in_the_page_is_a_valid_mcap_file_with_its_metadata_
     _shot(page, "recordings")
 
 
-def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, folder, tmp_path):
-    name, db = live
+def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, folder):
+    name, _db = live
     if not any(f.endswith(".mcap") for f in os.listdir(folder)):  # one to play and to refuse overwriting
         assert _http(gui, "/api/recordings/start", {"system": name, "file": "run1"})[0] == 200
         time.sleep(0.3)
@@ -195,7 +197,7 @@ def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, fo
         assert status == 400 and "\n" not in r["error"] and "Traceback" not in r["error"], r
 
 
-def test_a_closed_tab_ends_its_recording_with_a_complete_file(browser, live, gui, folder, request):  # noqa: F811
+def test_a_closed_tab_ends_its_recording_with_a_complete_file(browser, live, gui, folder, request):
     context, pg = _page(browser, gui, _shots_folder(request))
     _tab(pg, "recordings")
     pg.fill("#rec-file", "closed-tab")
@@ -214,7 +216,7 @@ def test_a_closed_tab_ends_its_recording_with_a_complete_file(browser, live, gui
 
 
 def test_playback_moves_rtdb_values_with_pause_seek_speed_and_loop(page, live, gui, folder):
-    name, db = live
+    _name, _db = live
     if not (folder / "play-src.mcap").exists():
         _record_in_page(page, "play-src", 2.0)
     with open_recording(folder / "play-src.mcap") as rec:
@@ -274,7 +276,7 @@ def test_playback_moves_rtdb_values_with_pause_seek_speed_and_loop(page, live, g
 
 
 def test_compare_shows_the_tolerance_report_and_plot(page, live, gui, folder):
-    name, db = live
+    name, _db = live
     # two recordings of overlapping stretches of the run: a from 0 to 1 s, b from 0.5 to 1.5 s
     if not (folder / "cmp-b.mcap").exists():
         for what, body in [("start", {"system": name, "file": "cmp-a"}), ("start", {"system": name, "file": "cmp-b"}),
@@ -342,7 +344,7 @@ def vgui(vehicle, tmp_path_factory):
 
 
 @pytest.fixture
-def vpage(browser, vgui, request):  # noqa: F811
+def vpage(browser, vgui, request):
     tmp_path = _shots_folder(request)
     context, pg = _page(browser, vgui, tmp_path)
     yield pg
@@ -357,7 +359,7 @@ def _overlap(a, b, pad=0.0):
 
 
 def test_the_vehicle_diagram_is_readable_and_coloured_by_a_signal(vpage, vehicle):
-    name, db = vehicle
+    _name, db = vehicle
     _tab(vpage, "diagram")
     comps = [c.name for c in db.catalog.components]
     boxes = vpage.locator("#diagram .box").evaluate_all("gs => gs.map(g => g.dataset.component)")
@@ -394,7 +396,7 @@ def test_the_vehicle_diagram_is_readable_and_coloured_by_a_signal(vpage, vehicle
 
 
 def test_the_top_view_draws_the_pose_interpolated_between_snapshots(vpage, vehicle):
-    name, db = vehicle
+    _name, db = vehicle
     _tab(vpage, "topview")
     vpage.wait_for_function("window.gui.topview.shown !== null && window.gui.topview.samples.length > 5")
     assert vpage.evaluate("window.gui.topview.sig") == {"x": "chassis.x", "y": "chassis.y", "yaw": "chassis.psi"}
@@ -407,7 +409,7 @@ def test_the_top_view_draws_the_pose_interpolated_between_snapshots(vpage, vehic
     snaps = {s["tick"]: s["x"] for t in trace for s in t["snaps"]}
     lo, hi = min(snaps.values()), max(snaps.values())
     assert all(lo - 1e-9 <= x <= hi + 1e-9 for x in shown_x)  # never ahead of the server, never made up
-    assert all(b >= a - 1e-9 for a, b in zip(shown_x, shown_x[1:]))  # the car creeps forward: x only grows
+    assert all(b >= a - 1e-9 for a, b in itertools.pairwise(shown_x))  # the car creeps forward: x only grows
     interpolated = [t for t in trace if not t["shown"]["exact"]]
     assert len(set(shown_x)) > len({t["shown"]["tick"] for t in trace}) or len(interpolated) > 10, \
         "the view moves only when a snapshot comes"
@@ -429,7 +431,7 @@ def test_the_top_view_draws_the_pose_interpolated_between_snapshots(vpage, vehic
 
 
 def test_the_driver_station_keys_move_the_vehicle(vpage, vehicle):
-    name, db = vehicle
+    _name, db = vehicle
     _tab(vpage, "driver")
     m = vpage.evaluate("Object.fromEntries(Object.entries(window.gui.driver.map).map(([k, v]) => [k, v.signal]))")
     assert m == {"throttle": "throttle", "brake": "brake_pedal_force", "steer": "steering_wheel_angle",
@@ -495,11 +497,11 @@ def test_the_driver_station_keys_move_the_vehicle(vpage, vehicle):
     assert math.isfinite(db.snapshot()["chassis.x"])
 
 
-def test_a_gamepad_maps_to_the_same_controls(browser, vgui, vehicle, request):  # noqa: F811
+def test_a_gamepad_maps_to_the_same_controls(browser, vgui, vehicle, request):
     """No gamepad can be plugged into this machine: the page's navigator.getGamepads() is
     given one standard-mapping pad whose buttons and axes the test sets (the Gamepad API's
     own objects, read by the page's code as from a real pad)."""
-    name, db = vehicle
+    _name, db = vehicle
     context = browser.new_context(viewport={"width": 1400, "height": 900})
     context.add_init_script("""
         window.testPad = { id: 'test pad (STANDARD GAMEPAD)', connected: true, mapping: 'standard',
@@ -533,7 +535,7 @@ def test_a_gamepad_maps_to_the_same_controls(browser, vgui, vehicle, request):  
 
 
 def test_the_servers_end_ends_its_recordings_with_complete_files(live, tmp_path):
-    name, db = live
+    name, _db = live
     g = Gui(name, "--recordings", tmp_path)
     try:
         status, r = _http(g, "/api/recordings/start", {"system": name, "file": "server-end"})

@@ -119,7 +119,7 @@ class Recordings:
 
     # -- children ----------------------------------------------------------------------------------------------
     def _spawn(self, args: list[str]):
-        log = tempfile.TemporaryFile(mode="w+", prefix="rtcosim-gui-child-")
+        log = tempfile.TemporaryFile(mode="w+", prefix="rtcosim-gui-child-")  # noqa: SIM115 (the child owns it: closed when reaped)
         proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", *args], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
         return proc, log
