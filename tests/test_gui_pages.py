@@ -373,6 +373,15 @@ def test_the_vehicle_diagram_is_readable_and_coloured_by_a_signal(vpage, vehicle
     view = vpage.evaluate("(() => { const v = document.querySelector('#diagram').viewBox.baseVal; "
                           "return {width: v.width, height: v.height}; })()")
     _shot(vpage, "vehicle-diagram")
+    # no connection runs through a component: points along each line, but near its own ends
+    crossings = vpage.evaluate("""(boxes) => { const out = [];
+        for (const g of document.querySelectorAll('#diagram g.edge')) { const path = g.querySelector('path'); if (!path) continue;
+          const L = path.getTotalLength();
+          for (let i = 1; i < 60; i++) { const p = path.getPointAtLength(L * i / 60);
+            for (const b of boxes) if (p.x > b.x + 3 && p.x < b.x + b.width - 3 && p.y > b.y + 3 && p.y < b.y + b.height - 3)
+              out.push([g.dataset.src, g.dataset.dst, b.n]); } }
+        return out; }""", boxes)
+    assert not crossings, crossings
     for i, a in enumerate(boxes):  # no two components overlap, and every one is inside the drawing
         assert a["x"] >= 0 and a["y"] >= 0 and a["x"] + a["width"] <= view["width"] + 1
         assert a["y"] + a["height"] <= view["height"] + 1, a

@@ -82,7 +82,7 @@ function bezierAt(p, t) {  // p: [[x0,y0],[x1,y1],[x2,y2],[x3,y3]]
 }
 
 function layoutDiagram(m, extraH) {
-  const W = 180, H = 78, GAPX = 230, GAPY = 150, MARGIN = 30;
+  const W = 180, H = 78, GAPX = 230, GAPY = 120, MARGIN = 30, LANE = 9;
   const cols = {};
   for (const n of m.nodes) (cols[m.layer[n]] = cols[m.layer[n]] || []).push(n);
   const ncol = Math.max(...Object.keys(cols).map(Number)) + 1;
@@ -98,50 +98,72 @@ function layoutDiagram(m, extraH) {
     col.sort((a, b) => bary(a) - bary(b) || m.rank[a] - m.rank[b]);
     col.forEach((n, i) => { row[n] = i + (rows - col.length) / 2; });
   }
-  const VW = MARGIN * 2 + ncol * W + (ncol - 1) * GAPX;
-  const VH = MARGIN * 2 + rows * H + (rows - 1) * GAPY + 130 + extraH;  // room below for the feedback links
+  // the links that cannot go straight into the next column run in lanes above or below all boxes
+  const adjacent = e => e.forward && m.layer[e.dst] === m.layer[e.src] + 1;
+  const routed = m.edges.filter(e => e.src !== e.dst && !adjacent(e));
+  const over = routed.filter(e => e.forward), under = routed.filter(e => !e.forward);
+  const top = MARGIN + over.length * LANE + 20;
+  const LEFT = MARGIN + (routed.some(e => m.layer[e.dst] === 0) ? 80 : 0);  // a track left of the first column
+  const VW = LEFT + MARGIN + ncol * W + (ncol - 1) * GAPX;
+  const boxesBottom = top + rows * H + (rows - 1) * GAPY;
+  const VH = boxesBottom + 20 + under.length * LANE + MARGIN + extraH;
   const place = {};
-  for (const n of m.nodes) place[n] = { x: MARGIN + m.layer[n] * (W + GAPX), y: MARGIN + row[n] * (H + GAPY), w: W, h: H };
-  // ports: a box's forward links leave its right side and enter the left, spread by the other end's height
-  const spread = (list, box, side) => {
-    list.sort((a, b) => a.key - b.key);
-    list.forEach((it, i) => { it.set(side === "x" ? box.y + box.h * (i + 1) / (list.length + 1) : box.x + box.w * (i + 1) / (list.length + 1)); });
-  };
+  for (const n of m.nodes) place[n] = { x: LEFT + m.layer[n] * (W + GAPX), y: top + row[n] * (H + GAPY), w: W, h: H };
+  const colLeft = c => LEFT + c * (W + GAPX);
+  // each routed link's own lane and its own vertical track in the gaps it passes
+  over.forEach((e, k) => { e.lane = top - 20 - k * LANE; });
+  under.forEach((e, k) => { e.lane = boxesBottom + 20 + k * LANE; });
+  const tracks = {};  // gap index (right of column c) -> links using it
+  const track = (gap, e, end) => { (tracks[gap] = tracks[gap] || []).push({ e, end }); };
+  for (const e of routed) { track(m.layer[e.src], e, "out"); track(m.layer[e.dst] - 1, e, "in"); }
+  for (const [gap, list] of Object.entries(tracks)) {
+    const room = Number(gap) < 0 ? 60 : GAPX - 48;
+    const x0 = Number(gap) < 0 ? MARGIN : colLeft(Number(gap)) + W + 24, step = Math.min(LANE, room / Math.max(1, list.length));
+    list.forEach((t, k) => { t.e[t.end === "out" ? "xOut" : "xIn"] = x0 + k * step; });
+  }
+  // ports: links leave a box's right side and enter its left, spread by where the other end is
   const ports = {};
-  for (const n of m.nodes) ports[n] = { right: [], left: [], bottomOut: [], bottomIn: [] };
+  for (const n of m.nodes) ports[n] = { right: [], left: [] };
   for (const e of m.edges) {
-    e.geo = {};
     if (e.src === e.dst) continue;
-    const a = place[e.src], b = place[e.dst];
-    if (e.forward) {
-      ports[e.src].right.push({ key: b.y, set: v => { e.geo.y1 = v; } });
-      ports[e.dst].left.push({ key: a.y, set: v => { e.geo.y2 = v; } });
-    } else {
-      ports[e.src].bottomOut.push({ key: b.x, set: v => { e.geo.x1 = v; } });
-      ports[e.dst].bottomIn.push({ key: a.x, set: v => { e.geo.x2 = v; } });
-    }
+    const far = e2 => (e2.lane !== undefined ? e2.lane : null);
+    ports[e.src].right.push({ key: far(e) ?? place[e.dst].y, set: v => { e.y1 = v; } });
+    ports[e.dst].left.push({ key: far(e) ?? place[e.src].y, set: v => { e.y2 = v; } });
   }
-  for (const n of m.nodes) {
-    const p = place[n], pt = ports[n];
-    spread(pt.right, p, "x"); spread(pt.left, p, "x");
-    const bottom = [...pt.bottomIn.map(x => ({ ...x, key: x.key - 1e6 })), ...pt.bottomOut];  // in on the left part, out on the right
-    spread(bottom, p, "y");
+  for (const n of m.nodes) for (const side of ["right", "left"]) {
+    const list = ports[n][side].sort((a, b) => a.key - b.key), p = place[n];
+    list.forEach((it, i) => it.set(p.y + p.h * (i + 1) / (list.length + 1)));
   }
-  const bottomOf = Math.max(...m.nodes.map(n => place[n].y + H));
   for (const e of m.edges) {
     const a = place[e.src], b = place[e.dst];
     if (e.src === e.dst) {
-      e.curve = [[a.x + W * 0.3, a.y], [a.x + W * 0.3, a.y - 50], [a.x + W * 0.7, a.y - 50], [a.x + W * 0.7, a.y - 4]];
-    } else if (e.forward) {
-      const x1 = a.x + W, x2 = b.x - 4, dx = Math.max(60, (x2 - x1) * 0.5);
-      e.curve = [[x1, e.geo.y1], [x1 + dx, e.geo.y1], [x2 - dx, e.geo.y2], [x2, e.geo.y2]];
-    } else {  // feedback: out of the bottom, under the boxes in between, into the bottom
-      const y1 = a.y + H, y2 = b.y + H + 4;
-      const dip = Math.max(y1, y2) + 40 + 0.25 * Math.abs(e.geo.x1 - e.geo.x2) * (bottomOf - Math.min(y1, y2) + 60) / Math.max(1, VW);
-      e.curve = [[e.geo.x1, y1], [e.geo.x1, dip], [e.geo.x2, dip], [e.geo.x2, y2]];
+      e.pts = [[a.x + W * 0.3, a.y], [a.x + W * 0.3, a.y - 30], [a.x + W * 0.7, a.y - 30], [a.x + W * 0.7, a.y - 4]];
+    } else if (adjacent(e)) {  // straight across the gap: a smooth curve
+      const x1 = a.x + W, x2 = b.x - 4, dx = (x2 - x1) * 0.5, c = [[x1, e.y1], [x1 + dx, e.y1], [x2 - dx, e.y2], [x2, e.y2]];
+      e.curve = c;
+      e.pts = Array.from({ length: 21 }, (_, i) => bezierAt(c, i / 20));
+    } else {  // out to its track, along its lane, down its track, in from the left
+      const xin = e.xIn, xout = e.xOut;
+      e.pts = [[a.x + W, e.y1], [xout, e.y1], [xout, e.lane], [xin, e.lane], [xin, e.y2], [b.x - 4, e.y2]];
     }
   }
   return { place, VW, VH, W, H };
+}
+
+// the point at fraction t of a polyline's length
+function along(pts, t) {
+  const seg = [];
+  let total = 0;
+  for (let i = 1; i < pts.length; i++) { const d = Math.hypot(pts[i][0] - pts[i - 1][0], pts[i][1] - pts[i - 1][1]); seg.push(d); total += d; }
+  let goal = t * total;
+  for (let i = 0; i < seg.length; i++) {
+    if (goal <= seg[i] || i === seg.length - 1) {
+      const f = seg[i] ? Math.min(1, goal / seg[i]) : 0;
+      return [pts[i][0] + (pts[i + 1][0] - pts[i][0]) * f, pts[i][1] + (pts[i + 1][1] - pts[i][1]) * f];
+    }
+    goal -= seg[i];
+  }
+  return pts[0];
 }
 
 function labelLines(e) {
@@ -161,9 +183,9 @@ function placeLabels(m, L) {
   for (const e of order) {
     const ll = labelLines(e), h = ll.n * 14 + 4;
     const mk = ([x, y]) => ({ x: x - ll.w / 2, y: y - h / 2, w: ll.w, h });
-    let spot = null, anchor = bezierAt(e.curve, 0.5);
-    for (const t of [0.5, 0.4, 0.6, 0.3, 0.7, 0.25, 0.75, 0.2, 0.8]) {
-      const p = bezierAt(e.curve, t);
+    let spot = null, anchor = along(e.pts, 0.5);
+    for (const t of [0.5, 0.4, 0.6, 0.3, 0.7, 0.25, 0.75, 0.2, 0.8, 0.15, 0.85]) {
+      const p = along(e.pts, t);
       for (const dy of [0, -h / 2 - 3, h / 2 + 3, -h - 6, h + 6]) {
         const r = mk([p[0], p[1] + dy]);
         if (free(r)) { spot = r; anchor = p; break; }
@@ -201,9 +223,12 @@ function buildDiagram() {
   const edgeLayer = svg("g"), labelLayer = svg("g"), boxLayer = svg("g");
   root.append(edgeLayer, boxLayer, labelLayer);
   for (const e of m.edges) {
-    const c = e.curve;
+    const c = e.curve, p = e.pts;
     const g = svg("g", { class: "edge" + (e.forward ? "" : " feedback"), "data-src": e.src, "data-dst": e.dst });
-    g.append(svg("path", { d: `M ${c[0][0]} ${c[0][1]} C ${c[1][0]} ${c[1][1]}, ${c[2][0]} ${c[2][1]}, ${c[3][0]} ${c[3][1]}`, "marker-end": "url(#arrow)" }));
+    const d = c ? `M ${c[0][0]} ${c[0][1]} C ${c[1][0]} ${c[1][1]}, ${c[2][0]} ${c[2][1]}, ${c[3][0]} ${c[3][1]}`
+      : e.src === e.dst ? `M ${p[0][0]} ${p[0][1]} C ${p[1][0]} ${p[1][1]}, ${p[2][0]} ${p[2][1]}, ${p[3][0]} ${p[3][1]}`
+      : "M " + p.map(q => `${q[0]} ${q[1]}`).join(" L ");
+    g.append(svg("path", { d, "marker-end": "url(#arrow)" }));
     edgeLayer.append(g);
   }
   for (const { e, ll, rect, anchor } of labels) {
