@@ -536,10 +536,9 @@ def test_a_gamepad_maps_to_the_same_controls(browser, vgui, vehicle, request):
                     "{ value: 1, pressed: true }")
         assert _wait(lambda: db.snapshot()["gear_selector"] == s0["gear_selector"], timeout=5)
         pg.screenshot(path=str(_shots_folder(request) / "driver-gamepad.png"))
-        pg.evaluate("window.testPad.axes[0] = 0; window.testPad.buttons[7] = { value: 0, pressed: false }")
-        assert _wait(lambda: db.snapshot()["throttle"] == 0 and db.snapshot()["steering_wheel_angle"] == 0, timeout=5)
     finally:
-        context.close()
+        context.close()  # mid-drive, half throttle and the wheel turned: the server puts them back at rest
+    assert _wait(lambda: db.snapshot()["throttle"] == 0 and db.snapshot()["steering_wheel_angle"] == 0, timeout=5)
     assert not errors, errors
 
 

@@ -318,10 +318,11 @@ def create_app(config: GuiConfig):
             log.close()
         raise GuiError(f"{file} did not come up within 30 s")
 
-    async def receive(websocket: WebSocket, db) -> None:
+    async def receive(websocket: WebSocket, db, rest: dict) -> None:
         """The page's writes over the WebSocket (the driver station's, at its frame rate):
-        ``{"type": "write", "values": {signal: value}}``; a refusal comes back once per
-        distinct reason as ``{"type": "error", "source": "write"}``."""
+        ``{"type": "write", "values": {signal: value}, "rest": {signal: value}}``; a refusal
+        comes back once per distinct reason as ``{"type": "error", "source": "write"}``.
+        ``rest``: what to write when this connection ends (a closed tab leaves no pedal pressed)."""
         said = set()
         while True:
             text = await websocket.receive_text()
@@ -331,6 +332,9 @@ def create_app(config: GuiConfig):
                 continue
             if not isinstance(msg, dict) or msg.get("type") != "write" or not isinstance(msg.get("values"), dict):
                 continue
+            if isinstance(msg.get("rest"), dict):
+                rest.clear()
+                rest.update({k: v for k, v in msg["rest"].items() if isinstance(v, (int, float)) and math.isfinite(v)})
             for sig, value in msg["values"].items():
                 try:
                     if not isinstance(value, (int, float, bool)) or isinstance(value, float) and not math.isfinite(value):
@@ -347,6 +351,8 @@ def create_app(config: GuiConfig):
         await websocket.accept()
         recordings.client_connected(client)
         receiver = None
+        rest: dict = {}
+        db = None
         try:
             try:
                 db = systems.get(name)
@@ -357,7 +363,7 @@ def create_app(config: GuiConfig):
             period = 1.0 / config.rate
             next_slow = 0.0
             n_events = -1
-            receiver = asyncio.ensure_future(receive(websocket, db))
+            receiver = asyncio.ensure_future(receive(websocket, db, rest))
             while True:
                 if receiver.done():
                     return  # the page closed it (or went away)
@@ -387,6 +393,9 @@ def create_app(config: GuiConfig):
                 with contextlib.suppress(BaseException):
                     await receiver
             recordings.client_gone(client)
+            for sig, value in rest.items():  # the driver station's inputs back at rest
+                with contextlib.suppress(RtdbError):
+                    db.write(sig, value)
 
     async def forbidden_page(msg: str, scope, receive, send, status=403):
         if scope["type"] == "websocket":

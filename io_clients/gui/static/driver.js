@@ -115,7 +115,10 @@ function driverFrame(ts) {
   if (drv.enabled || Object.values(v).some(x => x !== 0) || ["throttle", "brake", "steer"].some(c => drv.sent[c])) {
     const qs = { throttle: put("throttle", v.throttle, 3), brake: put("brake", v.brake, 1), steer: put("steer", v.steer, 3) };
     if (drv.gear !== null && drv.enabled) qs.gear = put("gear", drv.gear, 0);
-    if (Object.keys(out).length && gui.send({ type: "write", values: out })) {
+    // rest: what the server writes if this page goes away mid-drive (pedals released, wheel straight)
+    const rest = {};
+    for (const c of ["throttle", "brake", "steer"]) if (m[c].signal in gui.index) rest[m[c].signal] = 0;
+    if (Object.keys(out).length && gui.send({ type: "write", values: out, rest })) {
       Object.assign(drv.sent, qs); drv.sends++;
     }
   }
