@@ -131,6 +131,14 @@ def test_a_recording_started_in_the_page_is_a_valid_mcap_file_with_its_metadata_
         assert (rec.values("cnt.count") == ticks).all()  # Counter's count is the tick
         assert rec.times[0] == pytest.approx(db.catalog.time_of(int(ticks[0])))
         n = len(ticks)
+    # and for the mcap library's own seeking reader (it needs the summary and footer): one message a tick
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    by_topic = {ch.id: ch.topic for ch in summary.channels.values()}
+    counts = {by_topic[k]: v for k, v in summary.statistics.channel_message_counts.items()}
+    assert counts["/signals"] == n
     # the list shows it with the reader's figures
     row = page.locator('#rec-table tr[data-file="run1.mcap"] td')
     page.wait_for_function("document.querySelector('#rec-table tr[data-file=\"run1.mcap\"] td:nth-child(10)')"
