@@ -428,6 +428,8 @@ def test_the_top_view_draws_the_pose_interpolated_between_snapshots(vpage, vehic
     assert all(lo - 1e-9 <= x <= hi + 1e-9 for x in shown_x)  # never ahead of the server, never made up
     assert all(b >= a - 1e-9 for a, b in itertools.pairwise(shown_x))  # the car creeps forward: x only grows
     interpolated = [t for t in trace if not t["shown"]["exact"]]
+    print(f"\ntop view: {len(trace)} frames drew {len(set(shown_x))} distinct poses from {len(snaps)} snapshots "
+          f"({len(interpolated)} interpolated)")
     assert len(set(shown_x)) > len({t["shown"]["tick"] for t in trace}) or len(interpolated) > 10, \
         "the view moves only when a snapshot comes"
     _shot(vpage, "topview")
