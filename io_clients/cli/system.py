@@ -185,6 +185,12 @@ def _cmd_run(args) -> int:
     check_trace_names(options.fmi_trace, plan.components)  # before saying the run starts
     if args.gui and args.no_rtdb:
         raise ConfigError("--gui needs the RTDB: leave out --no-rtdb")
+    if args.foxglove and args.no_rtdb:
+        raise ConfigError("--foxglove needs the RTDB: leave out --no-rtdb")
+    if args.foxglove_allow_writes and not args.foxglove:
+        raise ConfigError("--foxglove-allow-writes goes with --foxglove")
+    if args.foxglove and not 0 <= args.foxglove_port <= 65535:
+        raise ConfigError(f"--foxglove-port {args.foxglove_port}: give 0 (any free port) to 65535")
     if not args.no_rtdb:
         print(f"system '{args.name or plan.system.name}' is attachable: rtcosim signals --system "
               f"{args.name or plan.system.name}", file=sys.stderr)
@@ -197,6 +203,12 @@ def _cmd_run(args) -> int:
     if args.gui:  # the page in a child `rtcosim gui NAME` (it prints the URL), ended with the run
         gui = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "gui", args.name or plan.system.name],
                                stdin=subprocess.DEVNULL, start_new_session=True)
+    live = None
+    if args.foxglove:  # the live Foxglove server in a child `rtcosim foxglove NAME` (it prints the URL)
+        live = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "foxglove", args.name or plan.system.name,
+                                 "--port", str(args.foxglove_port)]
+                                + (["--allow-writes"] if args.foxglove_allow_writes else []),
+                                stdin=subprocess.DEVNULL, start_new_session=True)
     try:
         result = run_plan(plan, options, observers=observers)
     except RtcosimError as exc:
@@ -209,12 +221,13 @@ def _cmd_run(args) -> int:
     finally:
         if bridges is not None:
             bridges.finish()
-        if gui is not None:
-            gui.terminate()
-            try:
-                gui.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                gui.kill()
+        for child in (gui, live):
+            if child is not None:
+                child.terminate()
+                try:
+                    child.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    child.kill()
     end = result.end
     sim = end.time - plan.start_time
     rtf = sim / result.wall_seconds if result.wall_seconds > 0 else float("inf")
@@ -318,6 +331,12 @@ def register(sub) -> None:
     p.add_argument("--io", metavar="bench.yaml", help="run the UDP/CAN/zenoh bridges of a mapping file with the run")
     p.add_argument("--gui", action="store_true", help="serve the operator's web page for this run (rtcosim gui NAME; "
                    "127.0.0.1, the URL is printed), stopped with the run")
+    p.add_argument("--foxglove", action="store_true", help="serve this run live to Foxglove (rtcosim foxglove NAME; "
+                   "ws://127.0.0.1:8765, the URL is printed), stopped with the run")
+    p.add_argument("--foxglove-port", type=int, default=8765, metavar="PORT",
+                   help="with --foxglove: the port (default 8765; 0: any free one)")
+    p.add_argument("--foxglove-allow-writes", action="store_true",
+                   help="with --foxglove: let Foxglove set writable signals (rtcosim foxglove --allow-writes)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="run the FMUs in N worker processes pinned to cores (default 1), so a crashing or hanging "
                         "FMU stops the run cleanly; 0: in this process (no isolation)")

@@ -45,7 +45,7 @@ from io_clients.recording.mcapfile import RecordFile, recover, writer_compressio
 from rtdb.errors import RtcosimError
 
 __all__ = ["McapRecorder", "RecordingWriter", "open_recorder", "FORMAT", "rtcosim_version", "EVENT_SCHEMA",
-           "catalog_metadata", "select_recorded"]
+           "catalog_metadata", "select_recorded", "event_payload"]
 
 FORMAT = "rtcosim-recording/1"
 ROWS_PER_ENCODE = 64  # rows encoded per numpy pass (keeps the working set in cache)
@@ -138,6 +138,13 @@ def system_attachment(path: str | None):
         else "application/octet-stream"
     with open(path, "rb") as fh:
         return os.path.basename(path), media, fh.read()
+
+
+def event_payload(timebase: TimeBase, tick: int, kind: str, name, value) -> bytes:
+    """The JSON message of one event on ``EVENTS_TOPIC`` (schema ``EVENT_SCHEMA``), as recorded and as
+    served live (io_clients.foxglove)."""
+    return json.dumps({"tick": int(tick), "time": timebase.time_of(tick), "kind": kind, "name": name,
+                       "value": _jsonable(value)}).encode()
 
 
 class _Job:
@@ -290,8 +297,7 @@ class RecordingWriter:
         now = time.time_ns()
         for ev in events:
             tick, kind, name, value = (ev.tick, ev.kind, ev.name, ev.value) if hasattr(ev, "tick") else ev
-            payload = json.dumps({"tick": int(tick), "time": self.timebase.time_of(tick),
-                                  "kind": kind, "name": name, "value": _jsonable(value)}).encode()
+            payload = event_payload(self.timebase, tick, kind, name, value)
             self._items.append((None, self.timebase.log_time_one(int(tick)), now, payload))
             self._size += 31 + len(payload)
             self.n_events += 1
