@@ -118,7 +118,7 @@ class Client:
     def __init__(self, url):
         from websockets.sync.client import connect
 
-        self.ws = connect(url, subprotocols=SUBPROTOCOLS, open_timeout=20)
+        self.ws = connect(url, subprotocols=SUBPROTOCOLS, open_timeout=20).__enter__()  # closed by close()
         self.texts: list[dict] = []
         self.server_info = self.wait_op("serverInfo")
         self.channels = {}

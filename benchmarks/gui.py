@@ -1,0 +1,316 @@
+"""The operator's clients against the real-time run: the vehicle at 1 ms with the GUI page
+open in headless Chromium plotting 10 traces and a Foxglove WebSocket client subscribed
+to /signals, against the same run without them, interleaved in the same run.
+
+One vehicle run (ssp_configs/vehicle.ssp, built by `rtcosim build`) goes on in real time
+in its own process (one worker, the default layout), with `rtcosim gui` and `rtcosim
+foxglove` serving it from their own processes. The run is cut into windows of equal
+length that alternate: "without" (no page open, no Foxglove client: both servers idle)
+and "with" (a page in headless Chromium showing the plots with 10 traces, and a Foxglove
+protocol client, in this process, subscribed to every tick of /signals). The deadline
+misses of each window come from the run's own counter in the RTDB; beside each window an
+empty C loop paced the same way (benchmarks/pacer_floor.c) gives what this machine itself
+misses in that window. In every window, twice a second, a value is set through the RTDB
+(the system input brake_pedal_force, 1 N and 2 N in turn, one of the plotted traces); with the page open the time until the page
+shows it (its legend text changes; the page's own clock, the same machine clock as ours)
+is the end-to-end latency. The page's update rate is the number of new ticks it pushed
+into its plots per second; its frame rate, the animation frames it drew per second.
+
+    python benchmarks/gui.py [--quick]      (--quick: 2 pairs of 4 s windows, under 60 s)
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import queue
+import statistics
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import rtdb  # noqa: E402
+from orchestrator.fmubuild import build_tree  # noqa: E402
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run"]
+TRACES = ["chassis.vx", "chassis.vy", "chassis.ax", "chassis.ay", "chassis.yaw_rate", "chassis.x", "chassis.y",
+          "chassis.psi", "driver.throttle", "brake_pedal_force"]
+PROBE = "brake_pedal_force"  # a system input: 1 N and 2 N in turn (the car hardly notices)
+ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+
+
+T0 = time.monotonic()
+
+
+def progress(text: str) -> None:
+    print(f"[{time.monotonic() - T0:5.1f} s] {text}", file=sys.stderr, flush=True)
+
+
+def pct(values, p):
+    s = sorted(values)
+    return s[min(len(s) - 1, int(p * len(s)))] if s else float("nan")
+
+
+FLOOR_EXE = os.path.join(tempfile.gettempdir(), f"rtcosim_pacer_floor_{os.getpid()}")
+
+
+def pacer_floor(seconds: float, period_ns: int = 1_000_000, spin_ns: int = 30_000):
+    """The empty paced C loop of benchmarks/realtime.py for ``seconds`` (compiled once, in main);
+    returns a function that waits for it and gives its deadline misses."""
+    proc = subprocess.Popen([FLOOR_EXE, str(period_ns), str(int(seconds * 1e9 / period_ns)), str(spin_ns)],
+                            stdout=subprocess.PIPE, text=True)
+    return lambda: int(proc.communicate()[0].split()[4])
+
+
+def child(*args) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "io_clients.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=ENV, cwd=str(ROOT))
+
+
+def printed(proc, prefix: str, timeout: float = 60.0) -> str:
+    """The rest of the first stdout line of ``proc`` starting with ``prefix``."""
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout], daemon=True).start()
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=0.5)
+        except queue.Empty:
+            if proc.poll() is not None:
+                break
+            continue
+        if line.startswith(prefix):
+            return line[len(prefix):].strip()
+    raise SystemExit(f"error: {proc.args[3]} printed no '{prefix}' line: {proc.stderr.read() if proc.poll() else ''}")
+
+
+class FoxgloveClient(threading.Thread):
+    """A Foxglove WebSocket protocol client subscribed to /signals; counts the messages."""
+
+    def __init__(self, url: str):
+        super().__init__(daemon=True)
+        from websockets.sync.client import connect
+
+        self.ws = connect(url, subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"],
+                          open_timeout=20).__enter__()  # closed by close()
+        self.messages = 0
+        self.ticks: list[int] = []  # of every message received (log time = simulation time, 1 ms ticks)
+        self.stop = threading.Event()
+        channels = {}
+        while "/signals" not in channels:
+            msg = self.ws.recv(timeout=10)
+            if isinstance(msg, str):
+                m = json.loads(msg)
+                if m.get("op") == "advertise":
+                    channels.update({c["topic"]: c for c in m["channels"]})
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": channels["/signals"]["id"]}]}))
+        self.start()
+
+    def run(self):
+        while not self.stop.is_set():
+            try:
+                msg = self.ws.recv(timeout=0.2)
+            except TimeoutError:
+                continue
+            except Exception:
+                return
+            if isinstance(msg, bytes) and msg[:1] == b"\x01":
+                self.messages += 1
+                self.ticks.append(struct.unpack_from("<Q", msg, 5)[0] // 1_000_000)
+
+    def close(self):
+        self.stop.set()
+        self.ws.close()  # from this thread: the receiving one then ends at once
+        self.join(timeout=5)
+
+
+def open_page(browser, url: str):
+    context = browser.new_context(viewport={"width": 1400, "height": 900})
+    page = context.new_page()
+    page.goto(url)
+    page.wait_for_function("window.gui && window.gui.snap !== null", timeout=30000)
+    progress("page loaded")
+    page.click("nav .tab[data-view=plots]")
+    # the page's own "add trace" box and button, in one round trip (Playwright's fill and click wait
+    # for the page each time: seconds apiece on this loaded machine)
+    page.evaluate("""(names) => { for (const n of names) {
+        document.querySelector('#trace-add').value = n; document.querySelector('#trace-add-btn').click(); } }""",
+                  TRACES)
+    n = page.locator("#legend .item").count()
+    if n != len(TRACES):
+        raise SystemExit(f"error: the page plots {n} traces, not {len(TRACES)}")
+    # the end-to-end probe: the page's clock when the legend shows the value asked for
+    page.evaluate("""(name) => {
+        window.__probe = {want: null, seen: null};
+        const item = document.querySelector(`#legend .item[data-trace="${name}"] .trace-value`);
+        new MutationObserver(() => { const p = window.__probe;
+            if (p.want !== null && p.seen === null && item.textContent === p.want)
+                p.seen = performance.timeOrigin + performance.now(); })
+            .observe(item, {childList: true, characterData: true, subtree: true}); }""", PROBE)
+    return context, page
+
+
+def window(db, seconds: float, *, page=None, probe_value: list) -> dict:
+    """One measured window: the run's misses, the machine floor's, and (with a page) the
+    page's update and frame rates and the probe latencies."""
+    floor = pacer_floor(seconds)
+    time.sleep(0.05)
+    m0, t0 = int(db.header["deadline_misses"]), int(db.header["ticks_done"])
+    f0 = page.evaluate("window.gui.frames") if page else 0
+    w0 = time.monotonic()
+    latencies, fps = [], []
+    next_probe = w0 + 0.25
+    while time.monotonic() - w0 < seconds:
+        if time.monotonic() >= next_probe:
+            next_probe += 0.5
+            probe_value[0] = 3.0 - probe_value[0] if probe_value[0] else 1.0
+            v = probe_value[0]
+            if page is not None:
+                page.evaluate(f"window.__probe = {{want: '{int(v)}', seen: null}}")
+            sent = time.time() * 1000.0
+            db.write(PROBE, v)
+            if page is not None:
+                deadline = time.monotonic() + 2.0
+                while time.monotonic() < deadline:
+                    seen = page.evaluate("window.__probe.seen")
+                    if seen is not None:
+                        latencies.append(seen - sent)
+                        break
+                    time.sleep(0.005)
+                fps.append(page.evaluate("window.gui.frameTimes.length"))
+        time.sleep(0.01)
+    wall = time.monotonic() - w0
+    out = {"seconds": wall, "ticks": int(db.header["ticks_done"]) - t0, "misses": int(db.header["deadline_misses"]) - m0,
+           "floor": floor(), "latencies": latencies, "fps": fps}
+    if page is not None:
+        out["updates_per_s"] = (page.evaluate("window.gui.frames") - f0) / wall
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="2 pairs of 4 s windows (under 60 s) instead of 6 of 20 s")
+    args = ap.parse_args()
+    pairs, seconds = (2, 4.0) if args.quick else (6, 20.0)
+    if not os.path.exists(CHROMIUM):
+        raise SystemExit(f"error: {CHROMIUM} is missing (apt-get install chromium)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        raise SystemExit("error: playwright is missing (pip install -e '.[test]')") from None
+    build_tree(ROOT)
+    subprocess.run(["gcc", "-O2", "-o", FLOOR_EXE, str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
+    name = f"guibench{os.getpid()}"
+    run = child("run", str(ROOT / "ssp_configs" / "vehicle.ssp"), "--realtime", "--stop-time", "none", "--name", name)
+    procs = [run]
+    try:
+        deadline = time.monotonic() + 60
+        db = None
+        while time.monotonic() < deadline:
+            try:
+                db = rtdb.attach(name)
+                if db.state == "running":
+                    break
+                db.close()
+                db = None
+            except rtdb.RtdbError:
+                pass
+            if run.poll() is not None:
+                raise SystemExit(f"error: the vehicle run ended: {run.stderr.read()}")
+            time.sleep(0.05)
+        if db is None:
+            raise SystemExit("error: the vehicle run did not come up within 60 s")
+        progress("vehicle running")
+        db.write("throttle", 0.3)  # it drives off: the plotted signals move
+        gui = child("gui", name, "--port", "0")
+        procs.append(gui)
+        fox = child("foxglove", name, "--port", "0")
+        procs.append(fox)
+        gui_url = printed(gui, "rtcosim gui: ")
+        fox_url = printed(fox, "rtcosim foxglove: ")
+        progress("gui and foxglove servers up")
+        results = {"without": [], "with": []}
+        probe_value = [0.0]
+        fox_rates = []
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+            time.sleep(1.0)  # let the start settle before the first window
+            for k in range(2 * pairs):
+                kind = "with" if k % 2 else "without"  # alternating, so drift of the machine's load hits both
+                progress(f"window {k + 1} of {2 * pairs}: {kind}")
+                if kind == "without":
+                    results[kind].append(window(db, seconds, probe_value=probe_value))
+                    continue
+                context, page = open_page(browser, gui_url)
+                progress("traces added")
+                client = FoxgloveClient(fox_url)
+                progress("page open, foxglove client subscribed")
+                time.sleep(0.5)
+                n0 = client.messages
+                res = window(db, seconds, page=page, probe_value=probe_value)
+                res["foxglove_per_s"] = (client.messages - n0) / res["seconds"]
+                progress("window done")
+                client.close()
+                progress("client closed")
+                got = client.ticks  # the share of the ticks from the first to the last received that came
+                fox_rates.append(len(set(got)) / (max(got) - min(got) + 1) if got else 0.0)
+                context.close()
+                results[kind].append(res)
+            browser.close()
+        db.stop()
+        run.wait(timeout=30)
+        db.close()
+    finally:
+        if os.path.exists(FLOOR_EXE):
+            os.unlink(FLOOR_EXE)
+        for proc in reversed(procs):
+            if proc.poll() is None:
+                proc.terminate()
+                try:
+                    proc.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+
+    print(f"vehicle at 1 ms in real time, {pairs} pairs of {seconds:g} s windows, alternating, in one run")
+    print(f"{'window':<10} {'s':>6} {'ticks':>7} {'misses':>7} {'floor':>6} {'page Hz':>8} {'fps':>5} "
+          f"{'fox msg/s':>10} {'latency med/max [ms]':>22}")
+    for k in range(pairs):
+        for kind in ("without", "with"):
+            r = results[kind][k]
+            lat = r["latencies"]
+            print(f"{kind:<10} {r['seconds']:>6.1f} {r['ticks']:>7} {r['misses']:>7} {r['floor']:>6} "
+                  + (f"{r['updates_per_s']:>8.1f} {statistics.median(r['fps']):>5.0f} {r['foxglove_per_s']:>10.0f} "
+                     f"{statistics.median(lat):>10.1f} / {max(lat):>8.1f}" if kind == "with" and lat else
+                     f"{'-':>8} {'-':>5} {'-':>10} {'-':>22}"))
+    tot = {kind: {f: sum(r[f] for r in results[kind]) for f in ("ticks", "misses", "floor")} for kind in results}
+    for kind in ("without", "with"):
+        t = tot[kind]
+        print(f"{'all ' + kind:<10} {'':>6} {t['ticks']:>7} {t['misses']:>7} {t['floor']:>6}")
+    lat = [x for r in results["with"] for x in r["latencies"]]
+    rates = [r["updates_per_s"] for r in results["with"]]
+    fps = [x for r in results["with"] for x in r["fps"]]
+    probes = len(lat)
+    print(f"page: {statistics.median(rates):.1f} plot updates/s (new ticks pushed, server --rate 30), "
+          f"{statistics.median(fps):.0f} frames/s drawn; RTDB write -> page shows it: median "
+          f"{statistics.median(lat):.1f} ms, p90 {pct(lat, 0.9):.1f} ms, max {max(lat):.1f} ms ({probes} probes)")
+    print(f"foxglove client: {min(fox_rates) * 100:.1f} % of the ticks received in the worst window (every tick is "
+          "sent; what a slow client cannot take is dropped, oldest first)")
+    added = tot["with"]["misses"] - tot["without"]["misses"]
+    floor_diff = tot["with"]["floor"] - tot["without"]["floor"]
+    print(f"misses with/without: {tot['with']['misses']}/{tot['without']['misses']}; the machine floor's in the "
+          f"same windows: {tot['with']['floor']}/{tot['without']['floor']} (difference {floor_diff:+d})")
+    print(f"headline: GUI adds deadline misses = {added}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
