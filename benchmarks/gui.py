@@ -308,7 +308,8 @@ def main() -> int:
     floor_diff = tot["with"]["floor"] - tot["without"]["floor"]
     print(f"misses with/without: {tot['with']['misses']}/{tot['without']['misses']}; the machine floor's in the "
           f"same windows: {tot['with']['floor']}/{tot['without']['floor']} (difference {floor_diff:+d})")
-    print(f"headline: GUI adds deadline misses = {added}")
+    print(f"beyond what the empty loop beside the run added in the same windows: {added - floor_diff:+d}")
+    print(f"headline: GUI adds deadline misses = {added} (empty paced loop beside it, same windows: {floor_diff:+d})")
     return 0
 
 

@@ -294,9 +294,16 @@ def test_client_publish_and_parameters_write_into_the_rtdb(live, fox_writes):
     name, db = live
     c = Client(fox_writes.url)
     try:
+        c.subscribe("/rtcosim/events", 2)
+        time.sleep(0.2)
         c.advertise()
         c.publish({"name": "i.u", "value": 0.5})
         assert _wait(lambda: db.read("i.u") == 0.5), db.read("i.u")
+        # the write is logged, and served on /rtcosim/events like a recording's event, at its tick's log time
+        log, payload = c.messages(2, 1)[0]
+        event = json.loads(payload)
+        assert (event["kind"], event["name"], event["value"]) == ("write", "i.u", 0.5)
+        assert log == event["tick"] * 10_000_000 and event["time"] == pytest.approx(event["tick"] * H)
         c.publish({"values": {"ft.Boolean_in": True, "ft.Integer_in": 7}})
         assert _wait(lambda: db.read("ft.Boolean_in") is True and db.read("ft.Integer_in") == 7)
         assert _wait(lambda: db.read("ft.Boolean_out") is True and db.read("ft.Integer_out") == 7)  # the FMU got it
@@ -439,5 +446,18 @@ def test_cli_errors_are_one_line(live, fox):
     assert code != 0 and err.startswith("error: ") and "\n" not in err and "Traceback" not in err, err
     code, err = run(live[0], "--port", "70000")
     assert code != 0 and "--port 70000" in err and "\n" not in err, err
+    code, err = run(live[0], "--host", "256.1.1.1", "--port", "0")
+    assert code != 0 and err.startswith("error: cannot serve on 256.1.1.1:0") and "\n" not in err, err
     code, err = run(live[0], "--signals", "nothing.matches.*", "--port", "0")
     assert code != 0 and "nothing.matches.*" in err and "\n" not in err, err
+
+
+def test_run_foxglove_options_are_checked(tmp_path, test_fmus):
+    ssd = _system_file(tmp_path, test_fmus, name="foxopt")
+    for args, words in ((["--foxglove", "--no-rtdb", "--workers", "0"], "--foxglove needs the RTDB"),
+                        (["--foxglove-allow-writes"], "--foxglove-allow-writes goes with --foxglove"),
+                        (["--foxglove", "--foxglove-port", "-1"], "--foxglove-port -1")):
+        p = subprocess.run([sys.executable, "-m", "io_clients.cli", "run", str(ssd), *args], capture_output=True,
+                           text=True, timeout=120)
+        err = p.stderr.strip().splitlines()
+        assert p.returncode == 2 and err and err[-1].startswith("error: ") and words in err[-1], p.stderr

@@ -396,8 +396,7 @@ class LiveServer:
     def _set_parameters(self, parameters):
         catalog = self.db.catalog
         pairs = [(p.name, p.get_value()) for p in parameters]
-        if not self._writes_off():
-            self._write_all(pairs, where="setParameters")
+        written = not self._writes_off() and self._write_all(pairs, where="setParameters")
         # what the clients see: the values the run will have (the written ones), else the current ones
         snap = self.db.snapshot()
         out = []
@@ -405,7 +404,7 @@ class LiveServer:
             if catalog.has(name) and catalog.signal(name).published:
                 sig = catalog.signal(name)
                 shown = snap[name]
-                if self.config.allow_writes and self._check(name, value) is None:
+                if written:
                     shown = parse(sig, value)
                 out.append(self._parameter(sig, shown))
         return out
