@@ -5,18 +5,21 @@ to /signals, against the same run without them, interleaved in the same run.
 One vehicle run (ssp_configs/vehicle.ssp, built by `rtcosim build`) goes on in real time
 in its own process (one worker, the default layout), with `rtcosim gui` and `rtcosim
 foxglove` serving it from their own processes. The run is cut into windows of equal
-length that alternate: "without" (no page open, no Foxglove client: both servers idle)
-and "with" (a page in headless Chromium showing the plots with 10 traces, and a Foxglove
-protocol client, in this process, subscribed to every tick of /signals). The deadline
-misses of each window come from the run's own counter in the RTDB; beside each window an
-empty C loop paced the same way (benchmarks/pacer_floor.c) gives what this machine itself
-misses in that window. In every window, twice a second, a value is set through the RTDB
-(the system input brake_pedal_force, 1 N and 2 N in turn, one of the plotted traces); with the page open the time until the page
-shows it (its legend text changes; the page's own clock, the same machine clock as ours)
-is the end-to-end latency. The page's update rate is the number of new ticks it pushed
-into its plots per second; its frame rate, the animation frames it drew per second.
+length that take turns: "without" (no page open, no Foxglove client: both servers idle),
+"with" (a page in headless Chromium showing the plots with 10 traces, and a Foxglove
+protocol client, in this process, subscribed to every tick of /signals) and, in the full
+run, "foxglove only" (the client without the page). The deadline misses of each window
+come from the run's own counter in the RTDB; beside each window an empty C loop paced
+the same way (benchmarks/pacer_floor.c) gives what this machine itself misses in that
+window; the CPU time of each process group (run and worker, the two servers, Chromium,
+this process) says who used the two CPUs. In every window, twice a second, a value is
+set through the RTDB (the system input brake_pedal_force, 1 N and 2 N in turn, one of
+the plotted traces); with the page open the time until the page shows it (its legend
+text changes; the page's own clock, the same machine clock as ours) is the end-to-end
+latency. The page's update rate is the number of new ticks it pushed into its plots per
+second; its frame rate, the animation frames it drew per second.
 
-    python benchmarks/gui.py [--quick]      (--quick: 2 pairs of 4 s windows, under 60 s)
+    python benchmarks/gui.py [--quick]      (--quick: 2 rounds of 4 s windows, under 60 s)
 """
 from __future__ import annotations
 
@@ -69,6 +72,18 @@ def pacer_floor(seconds: float, period_ns: int = 1_000_000, spin_ns: int = 30_00
     proc = subprocess.Popen([FLOOR_EXE, str(period_ns), str(int(seconds * 1e9 / period_ns)), str(spin_ns)],
                             stdout=subprocess.PIPE, text=True)
     return lambda: int(proc.communicate()[0].split()[4])
+
+
+def comm(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/comm") as fh:
+            return fh.read().strip()
+    except OSError:
+        return ""
+
+
+def procs_pids(procs) -> set:
+    return {q for proc in procs for q in tree(proc.pid)}
 
 
 def child(*args) -> subprocess.Popen:
@@ -159,11 +174,48 @@ def open_page(browser, url: str):
     return context, page
 
 
-def window(db, seconds: float, *, page=None, probe_value: list) -> dict:
-    """One measured window: the run's misses, the machine floor's, and (with a page) the
-    page's update and frame rates and the probe latencies."""
+CLK = os.sysconf("SC_CLK_TCK")
+
+
+def tree(pid: int) -> list[int]:
+    """``pid`` and all its descendants (from /proc)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as fh:
+                    ppid = int(fh.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        out.append(p)
+        todo += children.get(p, [])
+    return out
+
+
+def cpu_seconds(pids) -> float:
+    total = 0
+    for pid in pids:
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                f = fh.read().rsplit(")", 1)[1].split()
+            total += int(f[11]) + int(f[12])  # utime, stime
+        except (OSError, IndexError, ValueError):
+            pass
+    return total / CLK
+
+
+def window(db, seconds: float, *, groups: dict, page=None, probe_value: list) -> dict:
+    """One measured window: the run's misses, the machine floor's, the CPU seconds of each
+    process group (name -> callable giving its pids) and, with a page, the page's update and
+    frame rates and the probe latencies."""
     floor = pacer_floor(seconds)
     time.sleep(0.05)
+    pids = {g: fn() for g, fn in groups.items()}
+    c0 = {g: cpu_seconds(p) for g, p in pids.items()}
     m0, t0 = int(db.header["deadline_misses"]), int(db.header["ticks_done"])
     f0 = page.evaluate("window.gui.frames") if page else 0
     w0 = time.monotonic()
@@ -178,29 +230,31 @@ def window(db, seconds: float, *, page=None, probe_value: list) -> dict:
                 page.evaluate(f"window.__probe = {{want: '{int(v)}', seen: null}}")
             sent = time.time() * 1000.0
             db.write(PROBE, v)
-            if page is not None:
+            if page is not None:  # the latency is the page's own time stamp: this poll only collects it
                 deadline = time.monotonic() + 2.0
                 while time.monotonic() < deadline:
+                    time.sleep(0.02)
                     seen = page.evaluate("window.__probe.seen")
                     if seen is not None:
                         latencies.append(seen - sent)
                         break
-                    time.sleep(0.005)
                 fps.append(page.evaluate("window.gui.frameTimes.length"))
         time.sleep(0.01)
     wall = time.monotonic() - w0
     out = {"seconds": wall, "ticks": int(db.header["ticks_done"]) - t0, "misses": int(db.header["deadline_misses"]) - m0,
-           "floor": floor(), "latencies": latencies, "fps": fps}
+           "latencies": latencies, "fps": fps,
+           "cpu": {g: (cpu_seconds(pids[g]) - c0[g]) / wall for g in pids}}
     if page is not None:
         out["updates_per_s"] = (page.evaluate("window.gui.frames") - f0) / wall
+    out["floor"] = floor()
     return out
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="2 pairs of 4 s windows (under 60 s) instead of 6 of 20 s")
+    ap.add_argument("--quick", action="store_true", help="2 rounds of 4 s windows (under 60 s) instead of 5 of 20 s")
     args = ap.parse_args()
-    pairs, seconds = (2, 4.0) if args.quick else (6, 20.0)
+    rounds, seconds = (2, 4.0) if args.quick else (5, 20.0)
     if not os.path.exists(CHROMIUM):
         raise SystemExit(f"error: {CHROMIUM} is missing (apt-get install chromium)")
     try:
@@ -238,32 +292,36 @@ def main() -> int:
         gui_url = printed(gui, "rtcosim gui: ")
         fox_url = printed(fox, "rtcosim foxglove: ")
         progress("gui and foxglove servers up")
-        results = {"without": [], "with": []}
+        kinds = ["without", "with"] + ([] if args.quick else ["foxglove only"])
+        results = {k: [] for k in kinds}
         probe_value = [0.0]
         fox_rates = []
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+            groups = {"run": lambda: tree(run.pid), "gui server": lambda: tree(gui.pid),
+                      "foxglove server": lambda: tree(fox.pid),
+                      "chromium": lambda: [q for q in tree(os.getpid()) if q not in procs_pids(procs)
+                                           and "chrom" in comm(q)],
+                      "this process": lambda: [os.getpid()]}
             time.sleep(1.0)  # let the start settle before the first window
-            for k in range(2 * pairs):
-                kind = "with" if k % 2 else "without"  # alternating, so drift of the machine's load hits both
-                progress(f"window {k + 1} of {2 * pairs}: {kind}")
-                if kind == "without":
-                    results[kind].append(window(db, seconds, probe_value=probe_value))
-                    continue
-                context, page = open_page(browser, gui_url)
-                progress("traces added")
-                client = FoxgloveClient(fox_url)
-                progress("page open, foxglove client subscribed")
-                time.sleep(0.5)
-                n0 = client.messages
-                res = window(db, seconds, page=page, probe_value=probe_value)
-                res["foxglove_per_s"] = (client.messages - n0) / res["seconds"]
-                progress("window done")
-                client.close()
-                progress("client closed")
-                got = client.ticks  # the share of the ticks from the first to the last received that came
-                fox_rates.append(len(set(got)) / (max(got) - min(got) + 1) if got else 0.0)
-                context.close()
+            order = [k for _ in range(rounds) for k in kinds]  # in turn, so drift of the machine's load hits all
+            for n, kind in enumerate(order):
+                progress(f"window {n + 1} of {len(order)}: {kind}")
+                context = page = client = None
+                if kind == "with":
+                    context, page = open_page(browser, gui_url)
+                if kind in ("with", "foxglove only"):
+                    client = FoxgloveClient(fox_url)
+                    time.sleep(0.5)
+                n0 = client.messages if client else 0
+                res = window(db, seconds, groups=groups, page=page, probe_value=probe_value)
+                if client is not None:
+                    res["foxglove_per_s"] = (client.messages - n0) / res["seconds"]
+                    client.close()
+                    got = client.ticks  # the share of the ticks from the first to the last received that came
+                    fox_rates.append(len(set(got)) / (max(got) - min(got) + 1) if got else 0.0)
+                if context is not None:
+                    context.close()
                 results[kind].append(res)
             browser.close()
         db.stop()
@@ -280,35 +338,41 @@ def main() -> int:
                 except subprocess.TimeoutExpired:
                     proc.kill()
 
-    print(f"vehicle at 1 ms in real time, {pairs} pairs of {seconds:g} s windows, alternating, in one run")
-    print(f"{'window':<10} {'s':>6} {'ticks':>7} {'misses':>7} {'floor':>6} {'page Hz':>8} {'fps':>5} "
-          f"{'fox msg/s':>10} {'latency med/max [ms]':>22}")
-    for k in range(pairs):
-        for kind in ("without", "with"):
+    print(f"vehicle at 1 ms in real time, {rounds} rounds of {len(kinds)} windows of {seconds:g} s in turn "
+          f"({', '.join(kinds)}), in one run")
+    print(f"{'window':<14} {'s':>5} {'ticks':>6} {'misses':>6} {'floor':>6} {'page Hz':>7} {'fps':>4} "
+          f"{'fox msg/s':>9} {'latency med/max [ms]':>20}  CPU [% of a core]: run, gui, foxglove, chromium, bench")
+    for k in range(rounds):
+        for kind in kinds:
             r = results[kind][k]
             lat = r["latencies"]
-            print(f"{kind:<10} {r['seconds']:>6.1f} {r['ticks']:>7} {r['misses']:>7} {r['floor']:>6} "
-                  + (f"{r['updates_per_s']:>8.1f} {statistics.median(r['fps']):>5.0f} {r['foxglove_per_s']:>10.0f} "
-                     f"{statistics.median(lat):>10.1f} / {max(lat):>8.1f}" if kind == "with" and lat else
-                     f"{'-':>8} {'-':>5} {'-':>10} {'-':>22}"))
-    tot = {kind: {f: sum(r[f] for r in results[kind]) for f in ("ticks", "misses", "floor")} for kind in results}
-    for kind in ("without", "with"):
+            cpu = " ".join(f"{100 * r['cpu'][g]:>4.0f}" for g in ("run", "gui server", "foxglove server", "chromium",
+                                                                   "this process"))
+            print(f"{kind:<14} {r['seconds']:>5.1f} {r['ticks']:>6} {r['misses']:>6} {r['floor']:>6} "
+                  + (f"{r['updates_per_s']:>7.1f} {statistics.median(r['fps']):>4.0f} " if lat else f"{'-':>7} {'-':>4} ")
+                  + (f"{r['foxglove_per_s']:>9.0f} " if "foxglove_per_s" in r else f"{'-':>9} ")
+                  + (f"{statistics.median(lat):>9.1f} / {max(lat):>8.1f}" if lat else f"{'-':>20}") + "  " + cpu)
+    tot = {kind: {f: sum(r[f] for r in results[kind]) for f in ("ticks", "misses", "floor")} for kind in kinds}
+    for kind in kinds:
         t = tot[kind]
-        print(f"{'all ' + kind:<10} {'':>6} {t['ticks']:>7} {t['misses']:>7} {t['floor']:>6}")
+        print(f"{'all ' + kind:<14} {'':>5} {t['ticks']:>6} {t['misses']:>6} {t['floor']:>6}")
     lat = [x for r in results["with"] for x in r["latencies"]]
     rates = [r["updates_per_s"] for r in results["with"]]
     fps = [x for r in results["with"] for x in r["fps"]]
-    probes = len(lat)
-    print(f"page: {statistics.median(rates):.1f} plot updates/s (new ticks pushed, server --rate 30), "
+    print(f"page: {statistics.median(rates):.1f} plot updates/s (new ticks pushed; the server's --rate is 30), "
           f"{statistics.median(fps):.0f} frames/s drawn; RTDB write -> page shows it: median "
-          f"{statistics.median(lat):.1f} ms, p90 {pct(lat, 0.9):.1f} ms, max {max(lat):.1f} ms ({probes} probes)")
+          f"{statistics.median(lat):.1f} ms, p90 {pct(lat, 0.9):.1f} ms, max {max(lat):.1f} ms ({len(lat)} probes)")
     print(f"foxglove client: {min(fox_rates) * 100:.1f} % of the ticks received in the worst window (every tick is "
           "sent; what a slow client cannot take is dropped, oldest first)")
     added = tot["with"]["misses"] - tot["without"]["misses"]
     floor_diff = tot["with"]["floor"] - tot["without"]["floor"]
-    print(f"misses with/without: {tot['with']['misses']}/{tot['without']['misses']}; the machine floor's in the "
-          f"same windows: {tot['with']['floor']}/{tot['without']['floor']} (difference {floor_diff:+d})")
-    print(f"beyond what the empty loop beside the run added in the same windows: {added - floor_diff:+d}")
+    print(f"misses with/without: {tot['with']['misses']}/{tot['without']['misses']}; the empty paced loop's in the "
+          f"same windows: {tot['with']['floor']}/{tot['without']['floor']} ({floor_diff:+d})")
+    if "foxglove only" in tot:
+        t = tot["foxglove only"]
+        print(f"foxglove client alone adds {t['misses'] - tot['without']['misses']:+d} misses "
+              f"(empty loop: {t['floor'] - tot['without']['floor']:+d})")
+    print(f"beyond what the empty loop beside the run got in the same windows: {added - floor_diff:+d}")
     print(f"headline: GUI adds deadline misses = {added} (empty paced loop beside it, same windows: {floor_diff:+d})")
     return 0
 
