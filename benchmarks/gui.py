@@ -243,7 +243,8 @@ def window(db, seconds: float, *, groups: dict, page=None, probe_value: list) ->
     wall = time.monotonic() - w0
     out = {"seconds": wall, "ticks": int(db.header["ticks_done"]) - t0, "misses": int(db.header["deadline_misses"]) - m0,
            "latencies": latencies, "fps": fps,
-           "cpu": {g: (cpu_seconds(pids[g]) - c0[g]) / wall for g in pids}}
+           # (a process that ended in the window takes its time with it: a group's figure never goes below 0)
+           "cpu": {g: max(0.0, cpu_seconds(pids[g]) - c0[g]) / wall for g in pids}}
     if page is not None:
         out["updates_per_s"] = (page.evaluate("window.gui.frames") - f0) / wall
     out["floor"] = floor()

@@ -461,3 +461,27 @@ def test_run_foxglove_options_are_checked(tmp_path, test_fmus):
                            text=True, timeout=120)
         err = p.stderr.strip().splitlines()
         assert p.returncode == 2 and err and err[-1].startswith("error: ") and words in err[-1], p.stderr
+
+
+def test_every_kth_tick_and_a_stalled_client_holds_back_no_one(live):
+    """``--every 2``: every other tick; a client that stops reading (its queue of ``--backlog``
+    messages fills, then loses its oldest) neither stalls another client nor the run."""
+    name, db = live
+    f = Fox(name, "--every", "2", "--backlog", "16")
+    try:
+        stalled, reader = Client(f.url), Client(f.url)
+        try:
+            stalled.subscribe("/signals", 1)
+            reader.subscribe("/signals", 1)
+            tick0 = db.tick
+            t0 = time.monotonic()
+            msgs = reader.messages(1, 100, timeout=30)  # 200 ticks of 10 ms: 2 s of the run, stalled reads nothing
+            took = time.monotonic() - t0
+            ticks = [log // 10_000_000 for log, _ in msgs]
+            assert all(t % 2 == 0 for t in ticks) and {b - a for a, b in zip(ticks, ticks[1:])} == {2}, ticks
+            assert db.tick - tick0 >= 190 and took < 20  # the run went on in real time meanwhile
+        finally:
+            stalled.close()
+            reader.close()
+    finally:
+        f.close()
