@@ -27,7 +27,7 @@ import time
 import pytest
 
 import rtdb
-from tests.test_cli import component, write_ssd
+from tests.test_cli import component, run_name, write_ssd
 from tests.test_run_control import _start, _wait
 
 H = 0.01
@@ -404,7 +404,7 @@ def test_live_messages_are_the_recorded_messages(tmp_path, test_fmus):
 
     ssd = _system_file(tmp_path, test_fmus, name="foxrec", stop=6.0)
     rec = tmp_path / "run.mcap"
-    name = f"foxrec-{time.monotonic_ns() % 10**9}"
+    name = run_name("foxrec")
     proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "run", str(ssd), "--name", name, "--realtime",
                              "--record", str(rec), "--foxglove", "--foxglove-port", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -485,3 +485,24 @@ def test_every_kth_tick_and_a_stalled_client_holds_back_no_one(live):
             reader.close()
     finally:
         f.close()
+
+
+def test_the_server_ends_with_the_run(tmp_path, test_fmus):
+    ssd = _system_file(tmp_path, test_fmus, name="foxend", stop=3.0)
+    proc, db, name = _start(ssd, "--realtime")
+    db.close()
+    f = Fox(name)
+    try:
+        c = Client(f.url)
+        c.subscribe("/signals", 1)
+        c.messages(1, 5)
+        statuses = c.statuses(30, until=lambda text: "ended" in text)
+        assert any(f"system '{name}' ended" in s["message"] for s in statuses), statuses
+        f.proc.wait(timeout=30)
+        c.close()
+    finally:
+        err = f.close()
+        proc.wait(timeout=30)
+    assert f.proc.returncode == 0, err
+    last = [line for line in f.lines.queue if line][-1]
+    assert last.startswith("rtcosim foxglove: ") and "ticks" in last and "0 lost" in last, last
