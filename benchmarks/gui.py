@@ -16,7 +16,7 @@ this process) says who used the two CPUs. In every window, twice a second, a val
 set through the RTDB (the system input brake_pedal_force, 1 N and 2 N in turn, one of
 the plotted traces); with the page open the time until the page shows it (its legend
 text changes; the page's own clock, the same machine clock as ours) is the end-to-end
-latency. The page's update rate is the number of new ticks it pushed into its plots per
+latency; with the Foxglove client, the time until a message carrying it arrives. The page's update rate is the number of new ticks it pushed into its plots per
 second; its frame rate, the animation frames it drew per second.
 
     python benchmarks/gui.py [--quick]      (--quick: 2 rounds of 4 s windows, under 60 s)
@@ -109,7 +109,10 @@ def printed(proc, prefix: str, timeout: float = 60.0) -> str:
 
 
 class FoxgloveClient(threading.Thread):
-    """A Foxglove WebSocket protocol client subscribed to /signals; counts the messages."""
+    """A Foxglove WebSocket protocol client subscribed to /signals; counts the messages and,
+    while a probe is pending (``expect``), decodes them with the advertised schema (mcap_ros2,
+    the test extra's ROS 2 CDR decoder) until the probed value shows: the write's latency to
+    this client is its receive time minus ``sent``."""
 
     def __init__(self, url: str):
         super().__init__(daemon=True)
@@ -127,7 +130,13 @@ class FoxgloveClient(threading.Thread):
                 m = json.loads(msg)
                 if m.get("op") == "advertise":
                     channels.update({c["topic"]: c for c in m["channels"]})
-        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": channels["/signals"]["id"]}]}))
+        from mcap_ros2._dynamic import generate_dynamic
+
+        sig = channels["/signals"]
+        self.decode = generate_dynamic(sig["schemaName"], sig["schema"])[sig["schemaName"]]
+        self.expect: tuple[float, float] | None = None  # (value, ms of the write, epoch)
+        self.latencies: list[float] = []
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": 1, "channelId": sig["id"]}]}))
         self.start()
 
     def run(self):
@@ -141,6 +150,10 @@ class FoxgloveClient(threading.Thread):
             if isinstance(msg, bytes) and msg[:1] == b"\x01":
                 self.messages += 1
                 self.ticks.append(struct.unpack_from("<Q", msg, 5)[0] // 1_000_000)
+                expect = self.expect
+                if expect is not None and getattr(self.decode(msg[13:]), PROBE) == expect[0]:
+                    self.latencies.append(time.time() * 1000.0 - expect[1])
+                    self.expect = None
 
     def close(self):
         self.stop.set()
@@ -154,9 +167,9 @@ def open_page(browser, url: str):
     page.goto(url)
     page.wait_for_function("window.gui && window.gui.snap !== null", timeout=30000)
     progress("page loaded")
-    page.click("nav .tab[data-view=plots]")
-    # the page's own "add trace" box and button, in one round trip (Playwright's fill and click wait
-    # for the page each time: seconds apiece on this loaded machine)
+    # the page's own tab and "add trace" controls, clicked from the page in one round trip (Playwright's
+    # click first waits for the element to be stable over animation frames: seconds on this loaded machine)
+    page.evaluate("document.querySelector('nav .tab[data-view=plots]').click()")
     page.evaluate("""(names) => { for (const n of names) {
         document.querySelector('#trace-add').value = n; document.querySelector('#trace-add-btn').click(); } }""",
                   TRACES)
@@ -208,7 +221,7 @@ def cpu_seconds(pids) -> float:
     return total / CLK
 
 
-def window(db, seconds: float, *, groups: dict, page=None, probe_value: list) -> dict:
+def window(db, seconds: float, *, groups: dict, page=None, client=None, probe_value: list) -> dict:
     """One measured window: the run's misses, the machine floor's, the CPU seconds of each
     process group (name -> callable giving its pids) and, with a page, the page's update and
     frame rates and the probe latencies."""
@@ -229,6 +242,8 @@ def window(db, seconds: float, *, groups: dict, page=None, probe_value: list) ->
             if page is not None:
                 page.evaluate(f"window.__probe = {{want: '{int(v)}', seen: null}}")
             sent = time.time() * 1000.0
+            if client is not None:
+                client.expect = (v, sent)
             db.write(PROBE, v)
             if page is not None:  # the latency is the page's own time stamp: this poll only collects it
                 deadline = time.monotonic() + 2.0
@@ -304,7 +319,7 @@ def main() -> int:
                       "chromium": lambda: [q for q in tree(os.getpid()) if q not in procs_pids(procs)
                                            and "chrom" in comm(q)],
                       "this process": lambda: [os.getpid()]}
-            time.sleep(1.0)  # let the start settle before the first window
+            time.sleep(0.5)  # let the start settle before the first window
             order = [k for _ in range(rounds) for k in kinds]  # in turn, so drift of the machine's load hits all
             for n, kind in enumerate(order):
                 progress(f"window {n + 1} of {len(order)}: {kind}")
@@ -313,12 +328,14 @@ def main() -> int:
                     context, page = open_page(browser, gui_url)
                 if kind in ("with", "foxglove only"):
                     client = FoxgloveClient(fox_url)
+                    progress("foxglove client subscribed")
                     time.sleep(0.5)
                 n0 = client.messages if client else 0
-                res = window(db, seconds, groups=groups, page=page, probe_value=probe_value)
+                res = window(db, seconds, groups=groups, page=page, client=client, probe_value=probe_value)
                 if client is not None:
                     res["foxglove_per_s"] = (client.messages - n0) / res["seconds"]
                     client.close()
+                    res["fox_latencies"] = list(client.latencies)
                     got = client.ticks  # the share of the ticks from the first to the last received that came
                     fox_rates.append(len(set(got)) / (max(got) - min(got) + 1) if got else 0.0)
                 if context is not None:
@@ -363,8 +380,10 @@ def main() -> int:
     print(f"page: {statistics.median(rates):.1f} plot updates/s (new ticks pushed; the server's --rate is 30), "
           f"{statistics.median(fps):.0f} frames/s drawn; RTDB write -> page shows it: median "
           f"{statistics.median(lat):.1f} ms, p90 {pct(lat, 0.9):.1f} ms, max {max(lat):.1f} ms ({len(lat)} probes)")
+    fl = [x for kind in kinds for r in results[kind] for x in r.get("fox_latencies", [])]
     print(f"foxglove client: {min(fox_rates) * 100:.1f} % of the ticks received in the worst window (every tick is "
-          "sent; what a slow client cannot take is dropped, oldest first)")
+          "sent; what a slow client cannot take is dropped, oldest first); RTDB write -> message received: median "
+          f"{statistics.median(fl):.1f} ms, p90 {pct(fl, 0.9):.1f} ms, max {max(fl):.1f} ms ({len(fl)} probes)")
     added = tot["with"]["misses"] - tot["without"]["misses"]
     floor_diff = tot["with"]["floor"] - tot["without"]["floor"]
     print(f"misses with/without: {tot['with']['misses']}/{tot['without']['misses']}; the empty paced loop's in the "
