@@ -16,8 +16,9 @@ this process) says who used the two CPUs. In every window, twice a second, a val
 set through the RTDB (the system input brake_pedal_force, 1 N and 2 N in turn, one of
 the plotted traces); with the page open the time until the page shows it (its legend
 text changes; the page's own clock, the same machine clock as ours) is the end-to-end
-latency; with the Foxglove client, the time until a message carrying it arrives. The page's update rate is the number of new ticks it pushed into its plots per
-second; its frame rate, the animation frames it drew per second.
+latency; with the Foxglove client, the time until a message carrying it arrives. The
+page's update rate is the number of new ticks it pushed into its plots per second; its
+frame rate, the animation frames it drew per second.
 
     python benchmarks/gui.py [--quick]      (--quick: 2 rounds of 4 s windows, under 60 s)
 """
@@ -256,7 +257,8 @@ def window(db, seconds: float, *, groups: dict, page=None, client=None, probe_va
                 fps.append(page.evaluate("window.gui.frameTimes.length"))
         time.sleep(0.01)
     wall = time.monotonic() - w0
-    out = {"seconds": wall, "ticks": int(db.header["ticks_done"]) - t0, "misses": int(db.header["deadline_misses"]) - m0,
+    out = {"seconds": wall, "ticks": int(db.header["ticks_done"]) - t0,
+           "misses": int(db.header["deadline_misses"]) - m0,
            "latencies": latencies, "fps": fps,
            # (a process that ended in the window takes its time with it: a group's figure never goes below 0)
            "cpu": {g: max(0.0, cpu_seconds(pids[g]) - c0[g]) / wall for g in pids}}
@@ -367,7 +369,8 @@ def main() -> int:
             cpu = " ".join(f"{100 * r['cpu'][g]:>4.0f}" for g in ("run", "gui server", "foxglove server", "chromium",
                                                                    "this process"))
             print(f"{kind:<14} {r['seconds']:>5.1f} {r['ticks']:>6} {r['misses']:>6} {r['floor']:>6} "
-                  + (f"{r['updates_per_s']:>7.1f} {statistics.median(r['fps']):>4.0f} " if lat else f"{'-':>7} {'-':>4} ")
+                  + (f"{r['updates_per_s']:>7.1f} {statistics.median(r['fps']):>4.0f} " if lat
+                     else f"{'-':>7} {'-':>4} ")
                   + (f"{r['foxglove_per_s']:>9.0f} " if "foxglove_per_s" in r else f"{'-':>9} ")
                   + (f"{statistics.median(lat):>9.1f} / {max(lat):>8.1f}" if lat else f"{'-':>20}") + "  " + cpu)
     tot = {kind: {f: sum(r[f] for r in results[kind]) for f in ("ticks", "misses", "floor")} for kind in kinds}

@@ -186,8 +186,10 @@ class LiveServer:
                 server_listener=_Listener(self), supported_encodings=["json"], context=self.context,
                 message_backlog_size=max(1, int(config.backlog)))
         except Exception as exc:  # the SDK raises its own RuntimeError/ValueError for a bad address or a taken port
-            raise FoxgloveError(f"cannot serve on {config.host}:{config.port} ({str(exc).strip() or type(exc).__name__}); "
-                                "give another --port (0: any free one) or --host") from None
+            self.close()
+            why = str(exc).strip() or type(exc).__name__
+            raise FoxgloveError(f"cannot serve on {config.host}:{config.port} ({why}); give another --port "
+                                "(0: any free one) or --host") from None
         self.port = self._server.port
         host = f"[{config.host}]" if ":" in config.host else config.host
         self.url = f"ws://{host}:{self.port}"
