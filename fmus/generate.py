@@ -27,7 +27,7 @@ import fmigen  # noqa: E402
 
 # components whose parameter defaults are written into the SSP as <name>.ssv (the chassis
 # without its tyre coefficients: those come from the .tir file)
-SSV = {"chassis", "powertrain", "brake", "steering", "driver"}
+SSV = {"chassis", "powertrain", "brake", "steering", "driver", "track", "esc"}
 
 
 def load_spec(name: str):
@@ -39,7 +39,7 @@ def load_spec(name: str):
 
 # ---------------------------------------------------------------- the vehicle system (SSP 1.0)
 
-RATES = {"driver": 1, "chassis": 1, "steering": 1, "brake": 2, "powertrain": 2}
+RATES = {"driver": 1, "chassis": 1, "steering": 1, "brake": 2, "powertrain": 2, "track": 1, "esc": 10}
 WHEELS = ("fl", "fr", "rl", "rr")
 # (root connector, kind, type, unit, description)
 ROOT_INPUTS = [
@@ -49,7 +49,9 @@ ROOT_INPUTS = [
     ("gear_selector", "Integer", None, "0 P, 1 R, 2 N, 3 D", "powertrain.gear_selector"),
     ("abs_enabled", "Boolean", None, "ABS on", "brake.abs_enabled"),
     ("road_friction", "Real", None, "road friction scale (1 = dry asphalt)", "chassis.mu"),
-]
+    ("esc_enabled", "Boolean", None, "ESC (stability and traction control) on", "esc.esc_enabled"),
+] + [(f"road_friction_{w}", "Real", None, f"road friction under wheel {w}, times road_friction (mu-split)",
+      f"chassis.mu_{w}") for w in ("fl", "fr", "rl", "rr")]
 ROOT_OUTPUTS = [
     ("x", "chassis.x"), ("y", "chassis.y"), ("psi", "chassis.psi"), ("vx", "chassis.vx"), ("vy", "chassis.vy"),
     ("ax", "chassis.ax"), ("ay", "chassis.ay"), ("yaw_rate", "chassis.yaw_rate"), ("roll", "chassis.roll"),
@@ -62,6 +64,9 @@ ROOT_OUTPUTS = [
     ("delta_fr", "steering.delta_fr"), ("path_error", "driver.path_error"),
     ("throttle_applied", "driver.throttle"), ("brake_force_applied", "driver.brake_pedal_force"),
     ("steering_wheel_angle_applied", "driver.steering_wheel_angle"),
+    ("gate1_clearance", "track.gate1_clearance"), ("gate3_clearance", "track.gate3_clearance"),
+    ("gate5_clearance", "track.gate5_clearance"), ("cones_hit", "track.cones_hit"),
+    ("esc_active", "esc.esc_active"), ("tcs_active", "esc.tcs_active"), ("yaw_rate_ref", "esc.yaw_rate_ref"),
 ]
 
 
@@ -76,6 +81,11 @@ def internal_connections() -> list[tuple[str, str]]:
     c += [(f"brake.brake_torque_{w}", f"chassis.brake_torque_{w}") for w in WHEELS]
     c += [(f"powertrain.drive_torque_{w}", f"chassis.drive_torque_{w}") for w in WHEELS]
     c += [(f"powertrain.driveline_inertia_{w}", f"chassis.driveline_inertia_{w}") for w in ("rl", "rr")]
+    c += [(f"chassis.corner_{q}_{w}", f"track.corner_{q}_{w}") for w in WHEELS for q in ("x", "y")]
+    c += [(f"chassis.{q}", f"esc.{q}") for q in ("yaw_rate", "ay", "vx")] + [("steering.delta_mean", "esc.delta_mean")]
+    c += [(f"chassis.omega_{w}", f"esc.omega_{w}") for w in WHEELS]
+    c += [(f"esc.pressure_request_{w}", f"brake.esc_pressure_{w}") for w in WHEELS]
+    c += [("esc.torque_reduction", "powertrain.torque_reduction")]
     return c
 
 

@@ -619,15 +619,65 @@ def test_without_abs_the_wheels_lock_and_slide(runs, name, mu):
 # --------------------------------------------------------------------------- steady-state cornering
 
 
-def understeer_prediction(p: dict, driver: dict, v_max: float, ay_max: float) -> dict:
-    """Understeer gradient K [rad/(m/s^2)] of the linear bicycle model with the chassis'
+def mf_lateral(p: dict, fz: float, alpha: float, gamma: float = 0.0, mu: float = 1.0) -> tuple[float, float]:
+    """MF 5.2 pure-slip lateral force and aligning moment (ISO signs) at inclination gamma,
+    written out from the formula (independent of the C code): (Fy, Mz)."""
+    fz0 = p["FNOMIN"] * p["LFZO"]
+    dfz = (fz - fz0) / fz0
+    r0 = p["UNLOADED_RADIUS"]
+    gy = gamma * p["LGAY"]
+    shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + p["PHY3"] * gy
+    ay = alpha + shy
+    c = p["PCY1"] * p["LCY"]
+    muy = (p["PDY1"] + p["PDY2"] * dfz) * (1 - p["PDY3"] * gy * gy) * p["LMUY"] * mu
+    d = muy * fz
+    e = min(1.0, (p["PEY1"] + p["PEY2"] * dfz) * (1 - (p["PEY3"] + p["PEY4"] * gy) * math.copysign(1, ay)) * p["LEY"])
+    xk = fz / (p["PKY2"] * fz0)
+    ky = p["PKY1"] * fz0 * (2 * xk / (1 + xk * xk)) * (1 - p["PKY3"] * abs(gy)) * p["LKY"]
+    b = ky / (c * d)
+    svy = fz * ((p["PVY1"] + p["PVY2"] * dfz) * p["LVY"] + (p["PVY3"] + p["PVY4"] * dfz) * gy) * p["LMUY"] * mu
+    fy = d * math.sin(c * math.atan(b * ay - e * (b * ay - math.atan(b * ay)))) + svy
+    gz = gamma * p["LGAZ"]
+    assert p["QEZ4"] == p["QEZ5"] == 0.0  # else the trail curvature needs the sign(alpha_t) term
+    sht = p["QHZ1"] + p["QHZ2"] * dfz + (p["QHZ3"] + p["QHZ4"] * dfz) * gz
+    at = alpha + sht
+    bt = ((p["QBZ1"] + p["QBZ2"] * dfz + p["QBZ3"] * dfz ** 2) * (1 + p["QBZ4"] * gz + p["QBZ5"] * abs(gz))
+          * p["LKY"] / p["LMUY"])
+    dt = fz * (p["QDZ1"] + p["QDZ2"] * dfz) * (1 + p["QDZ3"] * gz + p["QDZ4"] * gz * gz) * r0 / fz0 * p["LTR"]
+    et = min(1.0, p["QEZ1"] + p["QEZ2"] * dfz + p["QEZ3"] * dfz ** 2)
+    trail = dt * math.cos(p["QCZ1"] * math.atan(bt * at - et * (bt * at - math.atan(bt * at)))) * math.cos(alpha)
+    ar = alpha + shy + svy / ky
+    br = p["QBZ9"] * p["LKY"] / p["LMUY"] + p["QBZ10"] * b * c
+    dr = fz * ((p["QDZ6"] + p["QDZ7"] * dfz) * p["LRES"] + (p["QDZ8"] + p["QDZ9"] * dfz) * gz) * r0 * p["LMUY"] * mu
+    mzr = dr / math.sqrt(1 + br * br * ar * ar) * math.cos(alpha)
+    return fy, -trail * fy + mzr
+
+
+def camber_stiffness(p: dict, fz: float) -> float:
+    """dFy/dgamma of MF 5.2 at zero slip (ISO signs: negative, a wheel leaning right pushes right):
+    K_y*PHY3 + Fz*(PVY3 + PVY4*dfz), per radian of inclination."""
+    fz0 = p["FNOMIN"] * p["LFZO"]
+    dfz = (fz - fz0) / fz0
+    return (-cornering_stiffness(p, fz) * p["PHY3"] + fz * (p["PVY3"] + p["PVY4"] * dfz) * p["LMUY"]) * p["LGAY"]
+
+
+def understeer_prediction(p: dict, driver: dict, v_min: float, v_max: float, radius: float) -> dict:
+    """Understeer gradient K [rad/(m/s^2)] of the quasi-static bicycle model with the chassis'
     parameters, and the effects it leaves out (each signed; >0: more understeer).
 
-    Linear model: front/rear lateral forces from the yaw balance with the pneumatic trails
-    t_f, t_r (aligning moments -t*Fy): F_yf = m*ay*(lr + t_r)/(L + t_r - t_f); slip angles
-    alpha = F_y/C_axle with C_axle = 2*|K_y(Fz_static)| from the .tir; plus roll steer
-    (rs_f + rs_r)*dphi/day, the roll gradient from the roll-centre heights, springs and
-    anti-roll bars in series with the tyres, and the gravity moment of the rolled body."""
+    The steer angle the circle needs at lateral acceleration ay, beyond the kinematic L*r/vx:
+        delta - L*r/vx = (|alpha_f| - |alpha_r|) + (rs_f + rs_r)*phi
+                         + cs_f*Fy_f + cs_r*Fy_r - c_kp*(Mz_f - caster*Fy_f)
+    (mean per wheel), with the axle forces from the yaw balance lf*Yf - lr*Yr + sum Mz = 0,
+    Yf + Yr = m*ay; the slip angles from the MF 5.2 formula (mf_lateral) at the operating
+    loads: static plus the lateral load transfer of the roll stiffness distribution (springs
+    and bars in series with the tyres, the roll-centre links) and at the inclination the roll
+    camber gives (gamma = rc*phi, phi = roll gradient * ay); roll steer rs, lateral-force
+    compliance steer cs and kingpin compliance c_kp as the chassis applies them.
+    The model's K is the least-squares slope of that over the window the run is fitted on
+    (uniform in speed, as the ramp drives it), so load sensitivity and tyre curvature are
+    in it. K_linear is its slope at ay -> 0, and its terms in closed form are the bicycle
+    relation K = Wf/Cf - Wr/Cr (with trails) plus the steer and camber terms."""
     g, L, m, ms = p["g"], p["lf"] + p["lr"], vehicle_mass(p), p["m_sprung"]
     cz = p["VERTICAL_STIFFNESS"]
     fzf, _, fzr, _ = static_loads(p)
@@ -642,34 +692,51 @@ def understeer_prediction(p: dict, driver: dict, v_max: float, ay_max: float) ->
     h_rc_cg = p["h_rc_f"] + (p["h_rc_r"] - p["h_rc_f"]) * p["lf"] / L
     kf = (p["k_spring_f"] + 2 * p["k_arb_f"]) * cz / (cz + p["k_spring_f"] + 2 * p["k_arb_f"])
     kr = (p["k_spring_r"] + 2 * p["k_arb_r"]) * cz / (cz + p["k_spring_r"] + 2 * p["k_arb_r"])
-    stiffness = p["track_f"] ** 2 / 2 * kf + p["track_r"] ** 2 / 2 * kr - ms * g * (h - h_rc_cg)
+    stiff_f, stiff_r = p["track_f"] ** 2 / 2 * kf, p["track_r"] ** 2 / 2 * kr
+    stiffness = stiff_f + stiff_r - ms * g * (h - h_rc_cg)
     moment = mf * (h - p["h_rc_f"]) + mr * (h - p["h_rc_r"]) + kf * mf * p["h_rc_f"] / cz + kr * mr * p["h_rc_r"] / cz
     roll_gradient = moment / stiffness
     k_roll_steer = (p["roll_steer_f"] + p["roll_steer_r"]) * roll_gradient
+    k_compliance = p["compliance_steer_f"] * mf / 2 + p["compliance_steer_r"] * mr / 2
+    k_kingpin = p["kingpin_compliance"] * (tf_ + p["caster_trail"]) * mf / 2
+    k_camber = (abs(camber_stiffness(p, fzf)) / cornering_stiffness(p, fzf) * p["roll_camber_f"]
+                - abs(camber_stiffness(p, fzr)) / cornering_stiffness(p, fzr) * p["roll_camber_r"]) * roll_gradient
     # wheel-load change per m/s^2 of lateral acceleration (left wheel; the right one gets the opposite)
     dfz = []
     for k_ax, m_ax, h_rc, track in ((kf, mf, p["h_rc_f"], p["track_f"]), (kr, mr, p["h_rc_r"], p["track_r"])):
         link = m_ax * h_rc / track
         dfz.append((k_ax * (2 * link / cz - track * roll_gradient) - 2 * link) / 2)
 
-    def axle_slip(force, loads):
-        lo, hi = 0.0, 0.3
+    def axle(force, loads, gamma):
+        """Common slip angle (< 0 in a left turn) giving the axle lateral force; per-wheel (Fy, Mz)."""
+        lo, hi = -0.3, 0.0
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            if sum(abs(mf_fy0(p, fz, mid)) for fz in loads) < force:
+            if sum(mf_lateral(p, fz, mid, gamma)[0] for fz in loads) > force:
                 lo = mid
             else:
                 hi = mid
-        return 0.5 * (lo + hi)
+        a = 0.5 * (lo + hi)
+        return a, [mf_lateral(p, fz, a, gamma) for fz in loads]
 
-    # (1) lateral load transfer (degressive K_y(Fz)) and the tyres' own non-linearity, at the
-    #     highest ay of the window: the local gradient of alpha_f - alpha_r minus the linear one
-    def alpha_diff(ay):
-        return (axle_slip(mf * ay, [fzf + dfz[0] * ay, fzf - dfz[0] * ay])
-                - axle_slip(mr * ay, [fzr + dfz[1] * ay, fzr - dfz[1] * ay]))
+    def steer_needed(ay):
+        phi = roll_gradient * ay
+        lf_, lr_ = [fzf + dfz[0] * ay, fzf - dfz[0] * ay], [fzr + dfz[1] * ay, fzr - dfz[1] * ay]
+        mz = 0.0
+        for _ in range(6):  # yaw balance with the aligning moments of the last iteration
+            yf = (m * ay * p["lr"] - mz) / L
+            a_f, front = axle(yf, lf_, p["roll_camber_f"] * phi)
+            a_r, rear = axle(m * ay - yf, lr_, p["roll_camber_r"] * phi)
+            mz = sum(w[1] for w in front + rear)
+        fy_f, fy_r = sum(w[0] for w in front) / 2, sum(w[0] for w in rear) / 2
+        mk_f = sum(w[1] for w in front) / 2 - p["caster_trail"] * fy_f
+        return ((a_r - a_f) + (p["roll_steer_f"] + p["roll_steer_r"]) * phi + p["compliance_steer_f"] * fy_f
+                + p["compliance_steer_r"] * fy_r - p["kingpin_compliance"] * mk_f)
 
-    e = 0.05
-    k_nonlinear = (alpha_diff(ay_max + e) - alpha_diff(ay_max - e)) / (2 * e) - k_tyres
+    k_linear = steer_needed(0.02) / 0.02  # (steer_needed(0) = 0: a straight line needs no steer)
+    speeds = np.linspace(v_min, v_max, 25)
+    ays = speeds ** 2 / radius
+    k_model = float(np.polyfit(ays, [steer_needed(a) for a in ays], 1)[0])
     # (2) the speed ramp: longitudinal load transfer from m*a_x + drag moves load to the rear
     fx_sum = m * driver["target_accel"] + drag_coefficient(p) * v_max ** 2
     d = p["h_cg"] * fx_sum / (2 * L) * pitch_transfer_factor(p)
@@ -678,6 +745,8 @@ def understeer_prediction(p: dict, driver: dict, v_max: float, ay_max: float) ->
     #     -QSY1*R0*Fz/Re at the free front wheels; equal drive torques (open differential) on
     #     the rear wheels, minus their rolling resistance, over unequal rolling radii (R_e: F_x's
     #     lever arm on the wheel)
+    ay_max = v_max ** 2 / radius
+
     def yaw_moment(ay):
         ld = [fzf + dfz[0] * ay, fzf - dfz[0] * ay, fzr + dfz[1] * ay, fzr - dfz[1] * ay]
         y = [p["track_f"] / 2, -p["track_f"] / 2, p["track_r"] / 2, -p["track_r"] / 2]
@@ -691,28 +760,35 @@ def understeer_prediction(p: dict, driver: dict, v_max: float, ay_max: float) ->
 
     dm = (yaw_moment(ay_max) - yaw_moment(0.0)) / ay_max
     k_yaw = -dm / lp * (1 / cf + 1 / cr)
+    terms = {"tyres with trail (Wf/Cf - Wr/Cr)": k_tyres, "roll steer": k_roll_steer,
+             "lateral-force compliance steer": k_compliance, "kingpin compliance": k_kingpin, "roll camber": k_camber}
     return {"K_plain_bicycle": k_plain, "K_tyres_with_trail": k_tyres, "K_roll_steer": k_roll_steer,
-            "K_linear": k_tyres + k_roll_steer, "roll_gradient": roll_gradient,
-            "left_out": {"lateral load transfer + tyre non-linearity": k_nonlinear, "speed-ramp load transfer": k_ramp,
-                         "yaw moment of rolling resistance/drive": k_yaw}}
+            "terms": terms, "K_linear": k_linear, "K_model": k_model, "roll_gradient": roll_gradient,
+            "roll_stiffness_front_share": stiff_f / (stiff_f + stiff_r),
+            "left_out": {"speed-ramp load transfer": k_ramp, "yaw moment of rolling resistance/drive": k_yaw}}
 
 
 def test_understeer_gradient_on_the_circle_matches_the_bicycle_model(runs):
     """ISO 4138 constant radius (40 m, speed rising at 0.2 m/s^2), through rtcosim with the
     closed-loop driver. Measured at the road wheels, K = d(delta_mean - L*r/vx)/d(ay) over the
-    low-lateral-acceleration window 0.5 <= ay <= 2 m/s^2 (<= 1/5 of the friction limit, the tyres'
-    linear range; t >= 5 s: the driver has settled on the circle); L*r/vx is the kinematic
-    (Ackermann) angle of the circle actually driven, so the driver's small path error drops out.
+    window 0.5 <= ay <= 2 m/s^2 (<= 1/5 of the friction limit; t >= 5 s: the driver has settled
+    on the circle); L*r/vx is the kinematic (Ackermann) angle of the circle actually driven, so
+    the driver's small path error drops out.
 
-    The prediction is the linear bicycle model with the parameters of the run (see
-    understeer_prediction). Tolerance: the effects the linear model leaves out, each computed
-    from the parameters (lateral load transfer with the degressive K_y(Fz) and the tyres'
-    curvature at ay = 2 m/s^2; the load moved to the rear by the speed ramp; the yaw moment of
-    unequal rolling-resistance and drive forces), added on the side they act, plus 3 % of K for
-    the quasi-steady manoeuvre (the driver's steering corrections and the ramp's yaw
-    acceleration) and three standard errors of the fitted slope. The roll gradient is checked on
-    its own: within 2 % (small-angle roll model; the roll moment's lateral-force split uses the
-    same trails)."""
+    The prediction is the quasi-static bicycle model with the parameters of the run, the
+    cornering stiffnesses taken from the .tir's MF 5.2 at the operating loads (see
+    understeer_prediction): its K over the same window. Its linear part must be the sum of
+    the closed-form terms (bicycle relation Wf/Cf - Wr/Cr with trails, roll steer, compliance
+    steer, kingpin compliance, roll camber) to 2 % (the closed form leaves out the yaw moment
+    of the camber moments and uses the static trails). Tolerance on the run: the effects the
+    model leaves out, each computed from the parameters (the load the speed ramp moves to the
+    rear; the yaw moment of unequal rolling-resistance and drive forces), added on the side
+    they act, plus 3 % of K for the quasi-steady manoeuvre (the driver's corrections, the
+    ramp's yaw acceleration, the compliance acting on forces one substep old, cos(delta) of
+    the front forces, 0.25 %) and three standard errors of the fitted slope. The roll
+    gradient is checked on its own: within 2 % (small-angle roll model).
+
+    Design target (issue 16): a passenger car's 2.5-4 deg/g, from physical causes."""
     run = runs("steady_state_circle")
     p, sp, drv = run.params("chassis"), run.params("steering"), run.params("driver")
     assert dict(run.scenario.inputs)["road_friction"] == ((0.0, 1.0),) and drv["path"] == 1
@@ -725,18 +801,21 @@ def test_understeer_gradient_on_the_circle_matches_the_bicycle_model(runs):
     (k_meas, c0), cov = np.polyfit(ay[window], us[window], 1, cov=True)
     k_se = math.sqrt(cov[0, 0])
     roll_meas = np.polyfit(ay[window], run["roll"][window], 1)[0]
-    pred = understeer_prediction(p, drv, float(vx[window].max()), float(ay[window].max()))
-    k_lin = pred["K_linear"]
+    pred = understeer_prediction(p, drv, float(vx[window].min()), float(vx[window].max()), drv["path_radius"])
+    k_model = pred["K_model"]
+    assert sum(pred["terms"].values()) == pytest.approx(pred["K_linear"], rel=0.02), pred
     left_out = pred["left_out"].values()
-    hi = k_lin + sum(x for x in left_out if x > 0) + 0.03 * k_lin + 3 * k_se
-    lo = k_lin + sum(x for x in left_out if x < 0) - 0.03 * k_lin - 3 * k_se
-    print(f"\nundersteer: measured K = {k_meas:.4e} rad/(m/s^2) ({math.degrees(k_meas):.4f} deg/(m/s^2)); "
-          f"linear model {k_lin:.4e} = tyres with trail {pred['K_tyres_with_trail']:.3e} (plain bicycle "
-          f"{pred['K_plain_bicycle']:.3e}) + roll steer {pred['K_roll_steer']:.3e}; allowed [{lo:.4e}, {hi:.4e}]; "
-          f"left out {pred['left_out']}; roll gradient {roll_meas:.5f} vs {pred['roll_gradient']:.5f} rad/(m/s^2)")
+    hi = k_model + sum(x for x in left_out if x > 0) + 0.03 * k_model + 3 * k_se
+    lo = k_model + sum(x for x in left_out if x < 0) - 0.03 * k_model - 3 * k_se
+    deg_per_g = math.degrees(k_meas) * p["g"]
+    print(f"\nundersteer: measured K = {k_meas:.4e} rad/(m/s^2) = {deg_per_g:.2f} deg/g; model {k_model:.4e} "
+          f"(linear {pred['K_linear']:.4e} = {pred['terms']}; plain bicycle {pred['K_plain_bicycle']:.3e}); "
+          f"allowed [{lo:.4e}, {hi:.4e}]; left out {pred['left_out']}; roll gradient {roll_meas:.5f} vs "
+          f"{pred['roll_gradient']:.5f} rad/(m/s^2); front roll stiffness share "
+          f"{pred['roll_stiffness_front_share']:.3f}")
     assert lo <= k_meas <= hi, (lo, k_meas, hi)
     assert roll_meas == pytest.approx(pred["roll_gradient"], rel=0.02)
-    assert k_meas > 0  # understeers
+    assert 2.5 <= deg_per_g <= 4.0, deg_per_g
     # the hand-wheel angle is the road-wheel angle times the steering ratio (steering_arm /
     # pinion_radius) plus the torsion-bar twist of the steering column: the gradient at the hand
     # wheel is larger than ratio * K (the compliance adds understeer), never smaller

@@ -15,6 +15,7 @@ from fmigen import IN, OUT, P, PB, PI, read_tir  # noqa: E402
 TIR = HERE.parents[1] / "ssp_configs" / "vehicle" / "tyre_205_55R16.tir"
 WHEELS = ("fl", "fr", "rl", "rr")
 STEP = 0.001
+ROAD_POINTS = 24  # breakpoints of the road height profile
 
 # .tir keys that are not numeric model parameters
 TIR_SKIP = {"FILE_TYPE", "FILE_VERSION", "FILE_FORMAT", "LENGTH", "FORCE", "ANGLE", "MASS", "TIME", "TYRESIDE"}
@@ -50,6 +51,8 @@ def variables():
     for w in ("rl", "rr"):
         v.append(IN(f"driveline_inertia_{w}", 0.0, "kg.m2", f"driveline inertia reflected to wheel {w}, added to its spin inertia (from the powertrain)", min=0.0))
     v.append(IN("mu", 1.0, None, "road friction scale: multiplies the tyre friction LMUX, LMUY (1 = the dry surface the .tir describes)", min=0.0))
+    for w in WHEELS:
+        v.append(IN(f"mu_{w}", 1.0, None, f"road friction under wheel {w}, multiplies mu (mu-split: different values left and right)", min=0.0))
     # ---- outputs: body
     v += [
         OUT("x", "m", "global position of the centre of gravity, X"),
@@ -70,6 +73,9 @@ def variables():
         OUT("beta", "rad", "vehicle side-slip angle atan(vy/|vx|)"),
         OUT("distance", "m", "distance travelled along the path"),
     ]
+    for w, desc in (("fl", "front left"), ("fr", "front right"), ("rl", "rear left"), ("rr", "rear right")):
+        v.append(OUT(f"corner_x_{w}", "m", f"global X of the body's {desc} corner (plan view, body_width x overall length)"))
+        v.append(OUT(f"corner_y_{w}", "m", f"global Y of the body's {desc} corner"))
     for q, unit, desc in (("omega", "rad/s", "wheel spin speed"),
                           ("kappa", None, "longitudinal slip (transient, ISO: positive driving)"),
                           ("alpha", "rad", "slip angle (transient, ISO: positive when the wheel moves to its left)"),
@@ -77,6 +83,8 @@ def variables():
                           ("Fy", "N", "tyre lateral force in wheel axes"),
                           ("Fz", "N", "tyre vertical load"),
                           ("Mz", "N.m", "tyre aligning moment"),
+                          ("gamma", "rad", "tyre inclination angle (ISO: positive top to the right) from roll camber"),
+                          ("road_z", "m", "road height under the wheel (road profile)"),
                           ("susp_travel", "m", "suspension compression from the design position")):
         for w in WHEELS:
             v.append(OUT(f"{q}_{w}", unit, f"{desc}, {w}"))
@@ -115,6 +123,11 @@ def variables():
         P("I_wheel_r", 1.15, "kg.m2", "spin inertia of a rear wheel incl. half-shaft", min=0.0),
         P("roll_steer_f", 0.10, None, "front roll steer: road-wheel angle per roll angle, towards understeer (wheels steer out of the turn)"),
         P("roll_steer_r", 0.04, None, "rear roll steer: road-wheel angle per roll angle, towards understeer (wheels steer into the turn)"),
+        P("roll_camber_f", 0.8, None, "front roll camber: wheel inclination (ISO, positive top to the right) per body roll angle (1: the wheel leans with the body)"),
+        P("roll_camber_r", 0.65, None, "rear roll camber: wheel inclination per body roll angle (1: the wheel leans with the body)"),
+        P("compliance_steer_f", 4.363e-6, "rad/N", "front lateral-force compliance steer: road-wheel angle per newton of the wheel's lateral force, towards understeer (0.25 deg/kN)", min=0.0),
+        P("compliance_steer_r", 1.745e-6, "rad/N", "rear lateral-force compliance steer: road-wheel angle per newton of the wheel's lateral force, towards understeer (0.10 deg/kN)", min=0.0),
+        P("kingpin_compliance", 6.109e-5, "rad/(N.m)", "front steer angle per N.m of moment about the kingpin, rack held (tie rods, rack mounts, bushes: 0.35 deg/100 N.m)", min=0.0),
         P("caster_trail", 0.02, "m", "mechanical (caster) trail of the front wheels"),
         P("steering_arm", 0.12, "m", "steering-arm length: rack travel per radian of road-wheel angle", min=0.0),
         P("rho_air", 1.205, "kg/m3", "air density", min=0.0),
@@ -130,6 +143,15 @@ def variables():
         P("heave0", 0.0, "m", "initial body heave offset from static equilibrium (tests)"),
         P("roll0", 0.0, "rad", "initial roll offset from static equilibrium (tests)"),
         P("pitch0", 0.0, "rad", "initial pitch offset from static equilibrium (tests)"),
+        P("body_width", 1.78, "m", "overall body width (ISO 3888 gate widths, corner outputs)", min=0.0),
+        P("front_overhang", 0.84, "m", "front axle to the front of the body", min=0.0),
+        P("rear_overhang", 1.03, "m", "rear axle to the rear of the body", min=0.0),
+    ]
+    # road height profile along global X, one track per side (linear in between, constant outside)
+    v += [P(f"road_x_{k:02d}", 10.0 * k, "m", f"road profile breakpoint {k}: global X (increasing)") for k in range(ROAD_POINTS)]
+    v += [P(f"road_z_left_{k:02d}", 0.0, "m", f"road height of the left wheel track at road_x_{k:02d}") for k in range(ROAD_POINTS)]
+    v += [P(f"road_z_right_{k:02d}", 0.0, "m", f"road height of the right wheel track at road_x_{k:02d}") for k in range(ROAD_POINTS)]
+    v += [
         PB("damping_enabled", True, "false: suspension dampers, tyre vertical and low-speed damping off (energy check)"),
     ]
     v += tyre_parameters()

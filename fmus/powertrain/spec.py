@@ -26,6 +26,7 @@ DN_V1 = (35.0, 70.0, 110.0, 150.0, 190.0)
 def variables():
     v = [
         IN("throttle", 0.0, None, "accelerator pedal 0..1", min=0.0, max=1.0),
+        IN("torque_reduction", 0.0, None, "fraction of the throttle the traction control takes away 0..1 (from the ESC; the shift schedule still sees the pedal)", min=0.0, max=1.0),
         INI("gear_selector", 3, "selector lever: 0 = P, 1 = R, 2 = N, 3 = D", min=0, max=3),
         IN("omega_rl", 0.0, "rad/s", "rear-left wheel speed (from the chassis)"),
         IN("omega_rr", 0.0, "rad/s", "rear-right wheel speed (from the chassis)"),

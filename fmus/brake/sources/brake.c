@@ -45,6 +45,12 @@ static double inlet_pressure(const ModelData *d, int i) {
         double knee = R(pv_knee) * BAR;
         if (p > knee) p = knee + R(pv_ratio) * (p - knee);
     }
+    /* the ESC's pump feeds the wheel's inlet valve with its own pressure (the changeover
+     * valve shuts the master cylinder off when the pump's is higher); ABS still modulates */
+    {
+        double pe = d->r[R_esc_pressure_fl + i] * BAR;
+        if (pe > p) p = pe;
+    }
     return p;
 }
 

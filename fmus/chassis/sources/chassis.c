@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "model.h"
+#include "rtutil.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -174,7 +175,17 @@ static double rolling_radius(const double *pr, double Fz) {
 
 /* ------------------------------------------------------------------ vehicle model */
 
+#define ROAD_POINTS (R_road_z_left_00 - R_road_x_00)
+
+/* road height under wheel i at the wheel's global X (left or right track by its side) */
+static double road_height(const ModelData *d, const ModelState *S, int i) {
+    double xg = S->X + S->xw[i] * cos(S->psi) - S->yw[i] * sin(S->psi);
+    const double *xs = &d->r[R_road_x_00];
+    return rt_interp1(xs, &d->r[S->yw[i] > 0.0 ? R_road_z_left_00 : R_road_z_right_00], ROAD_POINTS, xg);
+}
+
 typedef struct {
+    double road[4], gam[4];
     double Fsus[4], s[4], Fz[4], Fxw[4], Fyw[4], Mz[4], Fxb[4], Fyb[4], Tfric[4], Re[4];
     double sk[4], sa[4];
     double udot, vdot, rdot, wdot, pdot, qdot, wudot[4];
@@ -227,8 +238,10 @@ static void eval_forces(const ModelData *d, const double *delta, Forces *f) {
 
     /* tyres */
     for (i = 0; i < 4; i++) {
-        double rho = R0 - S->zu[i], Fz = 0.0, vcx, vcy, vsx, klow = 0.0, alpha;
+        double zr = road_height(d, S, i), rho = R0 - (S->zu[i] - zr), Fz = 0.0, vcx, vcy, vsx, klow = 0.0, alpha;
+        double gam, fade = 0.0, mu_w = d->r[R_mu_fl + i];
         TyreOut to;
+        f->road[i] = zr;
         if (rho > 0.0) {
             Fz = Cz * rho - ct * S->wu[i];
             if (Fz < 0.0) Fz = 0.0;
@@ -238,9 +251,15 @@ static void eval_forces(const ModelData *d, const double *delta, Forces *f) {
         wheel_velocity(S, delta, i, &vcx, &vcy);
         vsx = vcx - f->Re[i] * S->om[i];
         alpha = atan(S->tana[i]);
-        mf52(pr, Fz, S->kap[i], alpha, 0.0, mu_road, &to);
-        if (damp && fabs(vcx) < vxlow && Fz > 0.0)
-            klow = 0.5 * R(tyre_low_speed_damping) * (1.0 + cos(M_PI * fabs(vcx) / vxlow)) * (Fz / (T(FNOMIN) * T(LFZO)));
+        if (fabs(vcx) < vxlow) fade = 0.5 * (1.0 + cos(M_PI * fabs(vcx) / vxlow));
+        /* inclination (ISO: positive top to the right, like positive roll): the wheel
+         * follows the body's roll by the suspension's roll-camber ratio. Camber thrust
+         * needs a rolling tyre: it fades out below VXLOW (no side force at standstill) */
+        gam = (i < 2 ? R(roll_camber_f) : R(roll_camber_r)) * S->phi;
+        f->gam[i] = gam;
+        mf52(pr, Fz, S->kap[i], alpha, gam * (1.0 - fade), mu_road * (mu_w > 0.0 ? mu_w : 0.0), &to);
+        if (damp && Fz > 0.0)
+            klow = R(tyre_low_speed_damping) * fade * (Fz / (T(FNOMIN) * T(LFZO)));
         f->Fxw[i] = to.Fx - klow * vsx;
         f->Fyw[i] = to.Fy - klow * vcy;
         f->Mz[i] = to.Mz;
@@ -311,7 +330,7 @@ static double energy(const ModelData *d, const Forces *f) {
     E += ms * g * S->z;
     E -= 0.5 * ms * g * (h - S->h_rc_cg) * S->phi * S->phi + 0.5 * ms * g * (h - R(h_pc)) * S->theta * S->theta;
     for (i = 0; i < 4; i++) {
-        double rho = R0 - S->zu[i];
+        double rho = R0 - (S->zu[i] - f->road[i]);
         double Iw = S->Iw[i] + (i >= RL ? clamp(d->r[R_driveline_inertia_rl + i - RL], 0.0, 1e3) : 0.0);
         E += 0.5 * S->mu_m[i] * S->wu[i] * S->wu[i] + 0.5 * Iw * S->om[i] * S->om[i];
         E += S->mu_m[i] * g * S->zu[i];
@@ -348,6 +367,17 @@ static void write_outputs(ModelData *d, const Forces *f) {
     R(pitch_rate) = S->q;
     R(beta) = atan2(S->v, fabs(S->u) > 1e-3 ? fabs(S->u) : 1e-3);
     R(distance) = S->dist;
+    {
+        /* body corners in plan view (yaw only) */
+        static const double sx[4] = {1.0, 1.0, -1.0, -1.0}, sy[4] = {1.0, -1.0, 1.0, -1.0};
+        double c = cos(S->psi), sn = sin(S->psi);
+        for (i = 0; i < 4; i++) {
+            double bx = sx[i] > 0.0 ? R(lf) + R(front_overhang) : -(R(lr) + R(rear_overhang));
+            double by = 0.5 * sy[i] * R(body_width);
+            d->r[R_corner_x_fl + 2 * i] = S->X + bx * c - by * sn;
+            d->r[R_corner_y_fl + 2 * i] = S->Y + bx * sn + by * c;
+        }
+    }
     for (i = 0; i < 4; i++) {
         d->r[om_idx[i]] = S->om[i];
         d->r[R_kappa_fl + i] = S->kap[i];
@@ -357,18 +387,29 @@ static void write_outputs(ModelData *d, const Forces *f) {
         d->r[R_Fz_fl + i] = f->Fz[i];
         d->r[R_Mz_fl + i] = f->Mz[i];
         d->r[R_susp_travel_fl + i] = f->s[i];
+        d->r[R_gamma_fl + i] = f->gam[i];
+        d->r[R_road_z_fl + i] = f->road[i];
     }
     R(rack_force) = f->rack_force;
     R(energy) = energy(d, f);
 }
 
-/* road-wheel angles: steering inputs plus roll steer */
+/* road-wheel angles: steering inputs plus roll steer and compliance steer. The compliance
+ * acts on the tyre forces of the last evaluation (the carcass relaxation lags them anyway):
+ * lateral force steers the front wheels out of the turn and the rear wheels into it, and
+ * the moment about the kingpin (aligning moment minus caster trail * Fy) turns the front
+ * wheels against the held rack. */
 static void read_delta(const ModelData *d, double *delta) {
-    double phi = d->s.phi;
+    const ModelState *S = &d->s;
+    double phi = S->phi;
+    int i;
     delta[FL] = d->r[R_delta_fl] - R(roll_steer_f) * phi;
     delta[FR] = d->r[R_delta_fr] - R(roll_steer_f) * phi;
     delta[RL] = R(roll_steer_r) * phi;
     delta[RR] = R(roll_steer_r) * phi;
+    for (i = 0; i < 2; i++)
+        delta[i] += -R(compliance_steer_f) * S->Fy[i] + R(kingpin_compliance) * (S->Mz[i] - R(caster_trail) * S->Fy[i]);
+    for (i = 2; i < 4; i++) delta[i] += R(compliance_steer_r) * S->Fy[i];
 }
 
 /* one substep of semi-implicit Euler */
@@ -446,7 +487,9 @@ static int check_parameters(Instance *inst) {
     static const int nonneg[] = {
         R_k_spring_f, R_k_spring_r, R_c_bump_f, R_c_rebound_f, R_c_bump_r, R_c_rebound_r, R_k_arb_f, R_k_arb_r,
         R_bump_stop_travel, R_rebound_stop_travel, R_k_bump_stop, R_rho_air, R_cd, R_frontal_area,
-        R_tyre_low_speed_damping, R_VERTICAL_DAMPING, R_PDX1, R_PDY1, R_mu};
+        R_tyre_low_speed_damping, R_VERTICAL_DAMPING, R_PDX1, R_PDY1, R_mu, R_compliance_steer_f,
+        R_compliance_steer_r, R_kingpin_compliance, R_mu_fl, R_mu_fr, R_mu_rl, R_mu_rr, R_body_width,
+        R_front_overhang, R_rear_overhang};
     ModelData *d = &inst->d;
     int bad = 0;
     size_t k;
@@ -466,6 +509,14 @@ static int check_parameters(Instance *inst) {
         fmu_log(inst, fmi2Error, "logStatusError", "tyre ranges: each *MIN must be below its *MAX");
         bad = 1;
     }
+    for (k = 1; k < ROAD_POINTS; k++)
+        if (!(d->r[R_road_x_00 + k] > d->r[R_road_x_00 + k - 1])) {
+            fmu_log(inst, fmi2Error, "logStatusError",
+                    "road_x_%02d = %g: the road profile's breakpoints must increase (road_x_%02d = %g)", (int)k,
+                    d->r[R_road_x_00 + k], (int)k - 1, d->r[R_road_x_00 + k - 1]);
+            bad = 1;
+            break;
+        }
     if (d->i[I_FITTYP] != 6)
         fmu_log(inst, fmi2Warning, "logStatusWarning",
                 "FITTYP = %d: only the MF 5.2 (FITTYP 6) coefficients are evaluated", (int)d->i[I_FITTYP]);
@@ -520,6 +571,16 @@ int model_initialize(Instance *inst) {
     S->z = R(h_cg) + R(heave0);
     S->phi = R(roll0);
     S->theta = R(pitch0);
+    for (i = 0; i < 4; i++) {
+        /* the static equilibrium is the flat-road one: the profile must be level at the start */
+        double zr = road_height(d, S, i);
+        if (fabs(zr) > 1e-4) {
+            fmu_log(inst, fmi2Error, "logStatusError",
+                    "road profile: height %g m under wheel %d at the start position; make the profile 0 there",
+                    zr, i);
+            return 1;
+        }
+    }
     for (i = 0; i < 4; i++) S->om[i] = S->u / rolling_radius(pr, S->F0[i] + S->mu_m[i] * g);
     read_delta(d, delta);
     eval_forces(d, delta, &f);

@@ -17,6 +17,7 @@ typedef struct {
     double mtot, h_rc_cg;
     /* last evaluated quantities (outputs) */
     double Fx[4], Fy[4], Fz[4], Mz[4], ax, ay, rack_force;
+    double road_z[4], gamma[4];
 } ModelState;
 
 #include "fmi2_cs.h"

@@ -3,12 +3,12 @@
 #define MODEL_VARS_H
 
 #define MODEL_IDENTIFIER_STR "chassis"
-#define MODEL_GUID "{32458c2c-af9c-5ad1-8c62-f540c5fbc313}"
-#define N_REAL 245
+#define MODEL_GUID "{c6a661e1-826d-5247-bb21-5f50d4c9a411}"
+#define N_REAL 345
 #define N_INTEGER 1
 #define N_BOOLEAN 1
-#define VR_INTEGER_BASE 245
-#define VR_BOOLEAN_BASE 246
+#define VR_INTEGER_BASE 345
+#define VR_BOOLEAN_BASE 346
 #define N_INTEGER_ALLOC (N_INTEGER > 0 ? N_INTEGER : 1)
 #define N_BOOLEAN_ALLOC (N_BOOLEAN > 0 ? N_BOOLEAN : 1)
 
@@ -33,249 +33,349 @@
 #define R_driveline_inertia_rl 10 /* input [kg.m2] */
 #define R_driveline_inertia_rr 11 /* input [kg.m2] */
 #define R_mu 12 /* input */
-#define R_x 13 /* output [m] */
-#define R_y 14 /* output [m] */
-#define R_z 15 /* output [m] */
-#define R_psi 16 /* output [rad] */
-#define R_vx 17 /* output [m/s] */
-#define R_vy 18 /* output [m/s] */
-#define R_vz 19 /* output [m/s] */
-#define R_speed 20 /* output [m/s] */
-#define R_ax 21 /* output [m/s2] */
-#define R_ay 22 /* output [m/s2] */
-#define R_yaw_rate 23 /* output [rad/s] */
-#define R_roll 24 /* output [rad] */
-#define R_pitch 25 /* output [rad] */
-#define R_roll_rate 26 /* output [rad/s] */
-#define R_pitch_rate 27 /* output [rad/s] */
-#define R_beta 28 /* output [rad] */
-#define R_distance 29 /* output [m] */
-#define R_omega_fl 30 /* output [rad/s] */
-#define R_omega_fr 31 /* output [rad/s] */
-#define R_omega_rl 32 /* output [rad/s] */
-#define R_omega_rr 33 /* output [rad/s] */
-#define R_kappa_fl 34 /* output */
-#define R_kappa_fr 35 /* output */
-#define R_kappa_rl 36 /* output */
-#define R_kappa_rr 37 /* output */
-#define R_alpha_fl 38 /* output [rad] */
-#define R_alpha_fr 39 /* output [rad] */
-#define R_alpha_rl 40 /* output [rad] */
-#define R_alpha_rr 41 /* output [rad] */
-#define R_Fx_fl 42 /* output [N] */
-#define R_Fx_fr 43 /* output [N] */
-#define R_Fx_rl 44 /* output [N] */
-#define R_Fx_rr 45 /* output [N] */
-#define R_Fy_fl 46 /* output [N] */
-#define R_Fy_fr 47 /* output [N] */
-#define R_Fy_rl 48 /* output [N] */
-#define R_Fy_rr 49 /* output [N] */
-#define R_Fz_fl 50 /* output [N] */
-#define R_Fz_fr 51 /* output [N] */
-#define R_Fz_rl 52 /* output [N] */
-#define R_Fz_rr 53 /* output [N] */
-#define R_Mz_fl 54 /* output [N.m] */
-#define R_Mz_fr 55 /* output [N.m] */
-#define R_Mz_rl 56 /* output [N.m] */
-#define R_Mz_rr 57 /* output [N.m] */
-#define R_susp_travel_fl 58 /* output [m] */
-#define R_susp_travel_fr 59 /* output [m] */
-#define R_susp_travel_rl 60 /* output [m] */
-#define R_susp_travel_rr 61 /* output [m] */
-#define R_rack_force 62 /* output [N] */
-#define R_energy 63 /* output [J] */
-#define R_m_sprung 64 /* parameter [kg] */
-#define R_m_unsprung_f 65 /* parameter [kg] */
-#define R_m_unsprung_r 66 /* parameter [kg] */
-#define R_Ixx 67 /* parameter [kg.m2] */
-#define R_Iyy 68 /* parameter [kg.m2] */
-#define R_Izz 69 /* parameter [kg.m2] */
-#define R_lf 70 /* parameter [m] */
-#define R_lr 71 /* parameter [m] */
-#define R_track_f 72 /* parameter [m] */
-#define R_track_r 73 /* parameter [m] */
-#define R_h_cg 74 /* parameter [m] */
-#define R_h_rc_f 75 /* parameter [m] */
-#define R_h_rc_r 76 /* parameter [m] */
-#define R_h_pc 77 /* parameter [m] */
-#define R_k_spring_f 78 /* parameter [N/m] */
-#define R_k_spring_r 79 /* parameter [N/m] */
-#define R_c_bump_f 80 /* parameter [N.s/m] */
-#define R_c_rebound_f 81 /* parameter [N.s/m] */
-#define R_c_bump_r 82 /* parameter [N.s/m] */
-#define R_c_rebound_r 83 /* parameter [N.s/m] */
-#define R_k_arb_f 84 /* parameter [N/m] */
-#define R_k_arb_r 85 /* parameter [N/m] */
-#define R_bump_stop_travel 86 /* parameter [m] */
-#define R_rebound_stop_travel 87 /* parameter [m] */
-#define R_k_bump_stop 88 /* parameter [N/m] */
-#define R_I_wheel_f 89 /* parameter [kg.m2] */
-#define R_I_wheel_r 90 /* parameter [kg.m2] */
-#define R_roll_steer_f 91 /* parameter */
-#define R_roll_steer_r 92 /* parameter */
-#define R_caster_trail 93 /* parameter [m] */
-#define R_steering_arm 94 /* parameter [m] */
-#define R_rho_air 95 /* parameter [kg/m3] */
-#define R_cd 96 /* parameter */
-#define R_frontal_area 97 /* parameter [m2] */
-#define R_g 98 /* parameter [m/s2] */
-#define R_tyre_low_speed_damping 99 /* parameter [N.s/m] */
-#define R_max_substep 100 /* parameter [s] */
-#define R_x0 101 /* parameter [m] */
-#define R_y0 102 /* parameter [m] */
-#define R_psi0 103 /* parameter [rad] */
-#define R_vx0 104 /* parameter [m/s] */
-#define R_heave0 105 /* parameter [m] */
-#define R_roll0 106 /* parameter [rad] */
-#define R_pitch0 107 /* parameter [rad] */
-#define R_LONGVL 108 /* parameter [m/s] */
-#define R_VXLOW 109 /* parameter [m/s] */
-#define R_UNLOADED_RADIUS 110 /* parameter [m] */
-#define R_WIDTH 111 /* parameter [m] */
-#define R_ASPECT_RATIO 112 /* parameter */
-#define R_RIM_RADIUS 113 /* parameter [m] */
-#define R_RIM_WIDTH 114 /* parameter [m] */
-#define R_FNOMIN 115 /* parameter [N] */
-#define R_VERTICAL_STIFFNESS 116 /* parameter [N/m] */
-#define R_VERTICAL_DAMPING 117 /* parameter [N.s/m] */
-#define R_BREFF 118 /* parameter */
-#define R_DREFF 119 /* parameter */
-#define R_FREFF 120 /* parameter */
-#define R_KPUMIN 121 /* parameter */
-#define R_KPUMAX 122 /* parameter */
-#define R_ALPMIN 123 /* parameter [rad] */
-#define R_ALPMAX 124 /* parameter [rad] */
-#define R_CAMMIN 125 /* parameter [rad] */
-#define R_CAMMAX 126 /* parameter [rad] */
-#define R_FZMIN 127 /* parameter [N] */
-#define R_FZMAX 128 /* parameter [N] */
-#define R_LFZO 129 /* parameter */
-#define R_LCX 130 /* parameter */
-#define R_LMUX 131 /* parameter */
-#define R_LEX 132 /* parameter */
-#define R_LKX 133 /* parameter */
-#define R_LHX 134 /* parameter */
-#define R_LVX 135 /* parameter */
-#define R_LGAX 136 /* parameter */
-#define R_LCY 137 /* parameter */
-#define R_LMUY 138 /* parameter */
-#define R_LEY 139 /* parameter */
-#define R_LKY 140 /* parameter */
-#define R_LHY 141 /* parameter */
-#define R_LVY 142 /* parameter */
-#define R_LGAY 143 /* parameter */
-#define R_LTR 144 /* parameter */
-#define R_LRES 145 /* parameter */
-#define R_LGAZ 146 /* parameter */
-#define R_LXAL 147 /* parameter */
-#define R_LYKA 148 /* parameter */
-#define R_LVYKA 149 /* parameter */
-#define R_LS 150 /* parameter */
-#define R_LSGKP 151 /* parameter */
-#define R_LSGAL 152 /* parameter */
-#define R_LMY 153 /* parameter */
-#define R_PCX1 154 /* parameter */
-#define R_PDX1 155 /* parameter */
-#define R_PDX2 156 /* parameter */
-#define R_PDX3 157 /* parameter */
-#define R_PEX1 158 /* parameter */
-#define R_PEX2 159 /* parameter */
-#define R_PEX3 160 /* parameter */
-#define R_PEX4 161 /* parameter */
-#define R_PKX1 162 /* parameter */
-#define R_PKX2 163 /* parameter */
-#define R_PKX3 164 /* parameter */
-#define R_PHX1 165 /* parameter */
-#define R_PHX2 166 /* parameter */
-#define R_PVX1 167 /* parameter */
-#define R_PVX2 168 /* parameter */
-#define R_RBX1 169 /* parameter */
-#define R_RBX2 170 /* parameter */
-#define R_RCX1 171 /* parameter */
-#define R_REX1 172 /* parameter */
-#define R_REX2 173 /* parameter */
-#define R_RHX1 174 /* parameter */
-#define R_PTX1 175 /* parameter */
-#define R_PTX2 176 /* parameter */
-#define R_PTX3 177 /* parameter */
-#define R_QSY1 178 /* parameter */
-#define R_QSY2 179 /* parameter */
-#define R_QSY3 180 /* parameter */
-#define R_QSY4 181 /* parameter */
-#define R_PCY1 182 /* parameter */
-#define R_PDY1 183 /* parameter */
-#define R_PDY2 184 /* parameter */
-#define R_PDY3 185 /* parameter */
-#define R_PEY1 186 /* parameter */
-#define R_PEY2 187 /* parameter */
-#define R_PEY3 188 /* parameter */
-#define R_PEY4 189 /* parameter */
-#define R_PKY1 190 /* parameter */
-#define R_PKY2 191 /* parameter */
-#define R_PKY3 192 /* parameter */
-#define R_PHY1 193 /* parameter */
-#define R_PHY2 194 /* parameter */
-#define R_PHY3 195 /* parameter */
-#define R_PVY1 196 /* parameter */
-#define R_PVY2 197 /* parameter */
-#define R_PVY3 198 /* parameter */
-#define R_PVY4 199 /* parameter */
-#define R_RBY1 200 /* parameter */
-#define R_RBY2 201 /* parameter */
-#define R_RBY3 202 /* parameter */
-#define R_RCY1 203 /* parameter */
-#define R_REY1 204 /* parameter */
-#define R_REY2 205 /* parameter */
-#define R_RHY1 206 /* parameter */
-#define R_RHY2 207 /* parameter */
-#define R_RVY1 208 /* parameter */
-#define R_RVY2 209 /* parameter */
-#define R_RVY3 210 /* parameter */
-#define R_RVY4 211 /* parameter */
-#define R_RVY5 212 /* parameter */
-#define R_RVY6 213 /* parameter */
-#define R_PTY1 214 /* parameter */
-#define R_PTY2 215 /* parameter */
-#define R_QBZ1 216 /* parameter */
-#define R_QBZ2 217 /* parameter */
-#define R_QBZ3 218 /* parameter */
-#define R_QBZ4 219 /* parameter */
-#define R_QBZ5 220 /* parameter */
-#define R_QBZ9 221 /* parameter */
-#define R_QBZ10 222 /* parameter */
-#define R_QCZ1 223 /* parameter */
-#define R_QDZ1 224 /* parameter */
-#define R_QDZ2 225 /* parameter */
-#define R_QDZ3 226 /* parameter */
-#define R_QDZ4 227 /* parameter */
-#define R_QDZ6 228 /* parameter */
-#define R_QDZ7 229 /* parameter */
-#define R_QDZ8 230 /* parameter */
-#define R_QDZ9 231 /* parameter */
-#define R_QEZ1 232 /* parameter */
-#define R_QEZ2 233 /* parameter */
-#define R_QEZ3 234 /* parameter */
-#define R_QEZ4 235 /* parameter */
-#define R_QEZ5 236 /* parameter */
-#define R_QHZ1 237 /* parameter */
-#define R_QHZ2 238 /* parameter */
-#define R_QHZ3 239 /* parameter */
-#define R_QHZ4 240 /* parameter */
-#define R_SSZ1 241 /* parameter */
-#define R_SSZ2 242 /* parameter */
-#define R_SSZ3 243 /* parameter */
-#define R_SSZ4 244 /* parameter */
+#define R_mu_fl 13 /* input */
+#define R_mu_fr 14 /* input */
+#define R_mu_rl 15 /* input */
+#define R_mu_rr 16 /* input */
+#define R_x 17 /* output [m] */
+#define R_y 18 /* output [m] */
+#define R_z 19 /* output [m] */
+#define R_psi 20 /* output [rad] */
+#define R_vx 21 /* output [m/s] */
+#define R_vy 22 /* output [m/s] */
+#define R_vz 23 /* output [m/s] */
+#define R_speed 24 /* output [m/s] */
+#define R_ax 25 /* output [m/s2] */
+#define R_ay 26 /* output [m/s2] */
+#define R_yaw_rate 27 /* output [rad/s] */
+#define R_roll 28 /* output [rad] */
+#define R_pitch 29 /* output [rad] */
+#define R_roll_rate 30 /* output [rad/s] */
+#define R_pitch_rate 31 /* output [rad/s] */
+#define R_beta 32 /* output [rad] */
+#define R_distance 33 /* output [m] */
+#define R_corner_x_fl 34 /* output [m] */
+#define R_corner_y_fl 35 /* output [m] */
+#define R_corner_x_fr 36 /* output [m] */
+#define R_corner_y_fr 37 /* output [m] */
+#define R_corner_x_rl 38 /* output [m] */
+#define R_corner_y_rl 39 /* output [m] */
+#define R_corner_x_rr 40 /* output [m] */
+#define R_corner_y_rr 41 /* output [m] */
+#define R_omega_fl 42 /* output [rad/s] */
+#define R_omega_fr 43 /* output [rad/s] */
+#define R_omega_rl 44 /* output [rad/s] */
+#define R_omega_rr 45 /* output [rad/s] */
+#define R_kappa_fl 46 /* output */
+#define R_kappa_fr 47 /* output */
+#define R_kappa_rl 48 /* output */
+#define R_kappa_rr 49 /* output */
+#define R_alpha_fl 50 /* output [rad] */
+#define R_alpha_fr 51 /* output [rad] */
+#define R_alpha_rl 52 /* output [rad] */
+#define R_alpha_rr 53 /* output [rad] */
+#define R_Fx_fl 54 /* output [N] */
+#define R_Fx_fr 55 /* output [N] */
+#define R_Fx_rl 56 /* output [N] */
+#define R_Fx_rr 57 /* output [N] */
+#define R_Fy_fl 58 /* output [N] */
+#define R_Fy_fr 59 /* output [N] */
+#define R_Fy_rl 60 /* output [N] */
+#define R_Fy_rr 61 /* output [N] */
+#define R_Fz_fl 62 /* output [N] */
+#define R_Fz_fr 63 /* output [N] */
+#define R_Fz_rl 64 /* output [N] */
+#define R_Fz_rr 65 /* output [N] */
+#define R_Mz_fl 66 /* output [N.m] */
+#define R_Mz_fr 67 /* output [N.m] */
+#define R_Mz_rl 68 /* output [N.m] */
+#define R_Mz_rr 69 /* output [N.m] */
+#define R_gamma_fl 70 /* output [rad] */
+#define R_gamma_fr 71 /* output [rad] */
+#define R_gamma_rl 72 /* output [rad] */
+#define R_gamma_rr 73 /* output [rad] */
+#define R_road_z_fl 74 /* output [m] */
+#define R_road_z_fr 75 /* output [m] */
+#define R_road_z_rl 76 /* output [m] */
+#define R_road_z_rr 77 /* output [m] */
+#define R_susp_travel_fl 78 /* output [m] */
+#define R_susp_travel_fr 79 /* output [m] */
+#define R_susp_travel_rl 80 /* output [m] */
+#define R_susp_travel_rr 81 /* output [m] */
+#define R_rack_force 82 /* output [N] */
+#define R_energy 83 /* output [J] */
+#define R_m_sprung 84 /* parameter [kg] */
+#define R_m_unsprung_f 85 /* parameter [kg] */
+#define R_m_unsprung_r 86 /* parameter [kg] */
+#define R_Ixx 87 /* parameter [kg.m2] */
+#define R_Iyy 88 /* parameter [kg.m2] */
+#define R_Izz 89 /* parameter [kg.m2] */
+#define R_lf 90 /* parameter [m] */
+#define R_lr 91 /* parameter [m] */
+#define R_track_f 92 /* parameter [m] */
+#define R_track_r 93 /* parameter [m] */
+#define R_h_cg 94 /* parameter [m] */
+#define R_h_rc_f 95 /* parameter [m] */
+#define R_h_rc_r 96 /* parameter [m] */
+#define R_h_pc 97 /* parameter [m] */
+#define R_k_spring_f 98 /* parameter [N/m] */
+#define R_k_spring_r 99 /* parameter [N/m] */
+#define R_c_bump_f 100 /* parameter [N.s/m] */
+#define R_c_rebound_f 101 /* parameter [N.s/m] */
+#define R_c_bump_r 102 /* parameter [N.s/m] */
+#define R_c_rebound_r 103 /* parameter [N.s/m] */
+#define R_k_arb_f 104 /* parameter [N/m] */
+#define R_k_arb_r 105 /* parameter [N/m] */
+#define R_bump_stop_travel 106 /* parameter [m] */
+#define R_rebound_stop_travel 107 /* parameter [m] */
+#define R_k_bump_stop 108 /* parameter [N/m] */
+#define R_I_wheel_f 109 /* parameter [kg.m2] */
+#define R_I_wheel_r 110 /* parameter [kg.m2] */
+#define R_roll_steer_f 111 /* parameter */
+#define R_roll_steer_r 112 /* parameter */
+#define R_roll_camber_f 113 /* parameter */
+#define R_roll_camber_r 114 /* parameter */
+#define R_compliance_steer_f 115 /* parameter [rad/N] */
+#define R_compliance_steer_r 116 /* parameter [rad/N] */
+#define R_kingpin_compliance 117 /* parameter [rad/(N.m)] */
+#define R_caster_trail 118 /* parameter [m] */
+#define R_steering_arm 119 /* parameter [m] */
+#define R_rho_air 120 /* parameter [kg/m3] */
+#define R_cd 121 /* parameter */
+#define R_frontal_area 122 /* parameter [m2] */
+#define R_g 123 /* parameter [m/s2] */
+#define R_tyre_low_speed_damping 124 /* parameter [N.s/m] */
+#define R_max_substep 125 /* parameter [s] */
+#define R_x0 126 /* parameter [m] */
+#define R_y0 127 /* parameter [m] */
+#define R_psi0 128 /* parameter [rad] */
+#define R_vx0 129 /* parameter [m/s] */
+#define R_heave0 130 /* parameter [m] */
+#define R_roll0 131 /* parameter [rad] */
+#define R_pitch0 132 /* parameter [rad] */
+#define R_body_width 133 /* parameter [m] */
+#define R_front_overhang 134 /* parameter [m] */
+#define R_rear_overhang 135 /* parameter [m] */
+#define R_road_x_00 136 /* parameter [m] */
+#define R_road_x_01 137 /* parameter [m] */
+#define R_road_x_02 138 /* parameter [m] */
+#define R_road_x_03 139 /* parameter [m] */
+#define R_road_x_04 140 /* parameter [m] */
+#define R_road_x_05 141 /* parameter [m] */
+#define R_road_x_06 142 /* parameter [m] */
+#define R_road_x_07 143 /* parameter [m] */
+#define R_road_x_08 144 /* parameter [m] */
+#define R_road_x_09 145 /* parameter [m] */
+#define R_road_x_10 146 /* parameter [m] */
+#define R_road_x_11 147 /* parameter [m] */
+#define R_road_x_12 148 /* parameter [m] */
+#define R_road_x_13 149 /* parameter [m] */
+#define R_road_x_14 150 /* parameter [m] */
+#define R_road_x_15 151 /* parameter [m] */
+#define R_road_x_16 152 /* parameter [m] */
+#define R_road_x_17 153 /* parameter [m] */
+#define R_road_x_18 154 /* parameter [m] */
+#define R_road_x_19 155 /* parameter [m] */
+#define R_road_x_20 156 /* parameter [m] */
+#define R_road_x_21 157 /* parameter [m] */
+#define R_road_x_22 158 /* parameter [m] */
+#define R_road_x_23 159 /* parameter [m] */
+#define R_road_z_left_00 160 /* parameter [m] */
+#define R_road_z_left_01 161 /* parameter [m] */
+#define R_road_z_left_02 162 /* parameter [m] */
+#define R_road_z_left_03 163 /* parameter [m] */
+#define R_road_z_left_04 164 /* parameter [m] */
+#define R_road_z_left_05 165 /* parameter [m] */
+#define R_road_z_left_06 166 /* parameter [m] */
+#define R_road_z_left_07 167 /* parameter [m] */
+#define R_road_z_left_08 168 /* parameter [m] */
+#define R_road_z_left_09 169 /* parameter [m] */
+#define R_road_z_left_10 170 /* parameter [m] */
+#define R_road_z_left_11 171 /* parameter [m] */
+#define R_road_z_left_12 172 /* parameter [m] */
+#define R_road_z_left_13 173 /* parameter [m] */
+#define R_road_z_left_14 174 /* parameter [m] */
+#define R_road_z_left_15 175 /* parameter [m] */
+#define R_road_z_left_16 176 /* parameter [m] */
+#define R_road_z_left_17 177 /* parameter [m] */
+#define R_road_z_left_18 178 /* parameter [m] */
+#define R_road_z_left_19 179 /* parameter [m] */
+#define R_road_z_left_20 180 /* parameter [m] */
+#define R_road_z_left_21 181 /* parameter [m] */
+#define R_road_z_left_22 182 /* parameter [m] */
+#define R_road_z_left_23 183 /* parameter [m] */
+#define R_road_z_right_00 184 /* parameter [m] */
+#define R_road_z_right_01 185 /* parameter [m] */
+#define R_road_z_right_02 186 /* parameter [m] */
+#define R_road_z_right_03 187 /* parameter [m] */
+#define R_road_z_right_04 188 /* parameter [m] */
+#define R_road_z_right_05 189 /* parameter [m] */
+#define R_road_z_right_06 190 /* parameter [m] */
+#define R_road_z_right_07 191 /* parameter [m] */
+#define R_road_z_right_08 192 /* parameter [m] */
+#define R_road_z_right_09 193 /* parameter [m] */
+#define R_road_z_right_10 194 /* parameter [m] */
+#define R_road_z_right_11 195 /* parameter [m] */
+#define R_road_z_right_12 196 /* parameter [m] */
+#define R_road_z_right_13 197 /* parameter [m] */
+#define R_road_z_right_14 198 /* parameter [m] */
+#define R_road_z_right_15 199 /* parameter [m] */
+#define R_road_z_right_16 200 /* parameter [m] */
+#define R_road_z_right_17 201 /* parameter [m] */
+#define R_road_z_right_18 202 /* parameter [m] */
+#define R_road_z_right_19 203 /* parameter [m] */
+#define R_road_z_right_20 204 /* parameter [m] */
+#define R_road_z_right_21 205 /* parameter [m] */
+#define R_road_z_right_22 206 /* parameter [m] */
+#define R_road_z_right_23 207 /* parameter [m] */
+#define R_LONGVL 208 /* parameter [m/s] */
+#define R_VXLOW 209 /* parameter [m/s] */
+#define R_UNLOADED_RADIUS 210 /* parameter [m] */
+#define R_WIDTH 211 /* parameter [m] */
+#define R_ASPECT_RATIO 212 /* parameter */
+#define R_RIM_RADIUS 213 /* parameter [m] */
+#define R_RIM_WIDTH 214 /* parameter [m] */
+#define R_FNOMIN 215 /* parameter [N] */
+#define R_VERTICAL_STIFFNESS 216 /* parameter [N/m] */
+#define R_VERTICAL_DAMPING 217 /* parameter [N.s/m] */
+#define R_BREFF 218 /* parameter */
+#define R_DREFF 219 /* parameter */
+#define R_FREFF 220 /* parameter */
+#define R_KPUMIN 221 /* parameter */
+#define R_KPUMAX 222 /* parameter */
+#define R_ALPMIN 223 /* parameter [rad] */
+#define R_ALPMAX 224 /* parameter [rad] */
+#define R_CAMMIN 225 /* parameter [rad] */
+#define R_CAMMAX 226 /* parameter [rad] */
+#define R_FZMIN 227 /* parameter [N] */
+#define R_FZMAX 228 /* parameter [N] */
+#define R_LFZO 229 /* parameter */
+#define R_LCX 230 /* parameter */
+#define R_LMUX 231 /* parameter */
+#define R_LEX 232 /* parameter */
+#define R_LKX 233 /* parameter */
+#define R_LHX 234 /* parameter */
+#define R_LVX 235 /* parameter */
+#define R_LGAX 236 /* parameter */
+#define R_LCY 237 /* parameter */
+#define R_LMUY 238 /* parameter */
+#define R_LEY 239 /* parameter */
+#define R_LKY 240 /* parameter */
+#define R_LHY 241 /* parameter */
+#define R_LVY 242 /* parameter */
+#define R_LGAY 243 /* parameter */
+#define R_LTR 244 /* parameter */
+#define R_LRES 245 /* parameter */
+#define R_LGAZ 246 /* parameter */
+#define R_LXAL 247 /* parameter */
+#define R_LYKA 248 /* parameter */
+#define R_LVYKA 249 /* parameter */
+#define R_LS 250 /* parameter */
+#define R_LSGKP 251 /* parameter */
+#define R_LSGAL 252 /* parameter */
+#define R_LMY 253 /* parameter */
+#define R_PCX1 254 /* parameter */
+#define R_PDX1 255 /* parameter */
+#define R_PDX2 256 /* parameter */
+#define R_PDX3 257 /* parameter */
+#define R_PEX1 258 /* parameter */
+#define R_PEX2 259 /* parameter */
+#define R_PEX3 260 /* parameter */
+#define R_PEX4 261 /* parameter */
+#define R_PKX1 262 /* parameter */
+#define R_PKX2 263 /* parameter */
+#define R_PKX3 264 /* parameter */
+#define R_PHX1 265 /* parameter */
+#define R_PHX2 266 /* parameter */
+#define R_PVX1 267 /* parameter */
+#define R_PVX2 268 /* parameter */
+#define R_RBX1 269 /* parameter */
+#define R_RBX2 270 /* parameter */
+#define R_RCX1 271 /* parameter */
+#define R_REX1 272 /* parameter */
+#define R_REX2 273 /* parameter */
+#define R_RHX1 274 /* parameter */
+#define R_PTX1 275 /* parameter */
+#define R_PTX2 276 /* parameter */
+#define R_PTX3 277 /* parameter */
+#define R_QSY1 278 /* parameter */
+#define R_QSY2 279 /* parameter */
+#define R_QSY3 280 /* parameter */
+#define R_QSY4 281 /* parameter */
+#define R_PCY1 282 /* parameter */
+#define R_PDY1 283 /* parameter */
+#define R_PDY2 284 /* parameter */
+#define R_PDY3 285 /* parameter */
+#define R_PEY1 286 /* parameter */
+#define R_PEY2 287 /* parameter */
+#define R_PEY3 288 /* parameter */
+#define R_PEY4 289 /* parameter */
+#define R_PKY1 290 /* parameter */
+#define R_PKY2 291 /* parameter */
+#define R_PKY3 292 /* parameter */
+#define R_PHY1 293 /* parameter */
+#define R_PHY2 294 /* parameter */
+#define R_PHY3 295 /* parameter */
+#define R_PVY1 296 /* parameter */
+#define R_PVY2 297 /* parameter */
+#define R_PVY3 298 /* parameter */
+#define R_PVY4 299 /* parameter */
+#define R_RBY1 300 /* parameter */
+#define R_RBY2 301 /* parameter */
+#define R_RBY3 302 /* parameter */
+#define R_RCY1 303 /* parameter */
+#define R_REY1 304 /* parameter */
+#define R_REY2 305 /* parameter */
+#define R_RHY1 306 /* parameter */
+#define R_RHY2 307 /* parameter */
+#define R_RVY1 308 /* parameter */
+#define R_RVY2 309 /* parameter */
+#define R_RVY3 310 /* parameter */
+#define R_RVY4 311 /* parameter */
+#define R_RVY5 312 /* parameter */
+#define R_RVY6 313 /* parameter */
+#define R_PTY1 314 /* parameter */
+#define R_PTY2 315 /* parameter */
+#define R_QBZ1 316 /* parameter */
+#define R_QBZ2 317 /* parameter */
+#define R_QBZ3 318 /* parameter */
+#define R_QBZ4 319 /* parameter */
+#define R_QBZ5 320 /* parameter */
+#define R_QBZ9 321 /* parameter */
+#define R_QBZ10 322 /* parameter */
+#define R_QCZ1 323 /* parameter */
+#define R_QDZ1 324 /* parameter */
+#define R_QDZ2 325 /* parameter */
+#define R_QDZ3 326 /* parameter */
+#define R_QDZ4 327 /* parameter */
+#define R_QDZ6 328 /* parameter */
+#define R_QDZ7 329 /* parameter */
+#define R_QDZ8 330 /* parameter */
+#define R_QDZ9 331 /* parameter */
+#define R_QEZ1 332 /* parameter */
+#define R_QEZ2 333 /* parameter */
+#define R_QEZ3 334 /* parameter */
+#define R_QEZ4 335 /* parameter */
+#define R_QEZ5 336 /* parameter */
+#define R_QHZ1 337 /* parameter */
+#define R_QHZ2 338 /* parameter */
+#define R_QHZ3 339 /* parameter */
+#define R_QHZ4 340 /* parameter */
+#define R_SSZ1 341 /* parameter */
+#define R_SSZ2 342 /* parameter */
+#define R_SSZ3 343 /* parameter */
+#define R_SSZ4 344 /* parameter */
 
-/* Integer variables: index into d.i[], value reference = index + 245 */
+/* Integer variables: index into d.i[], value reference = index + 345 */
 #define I_FITTYP 0 /* parameter */
 
-/* Boolean variables: index into d.b[], value reference = index + 246 */
+/* Boolean variables: index into d.b[], value reference = index + 346 */
 #define B_damping_enabled 0 /* parameter */
 
 static const double REAL_START[N_REAL] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    1.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    1.0, 1.0, 1.0, 1.0, 1.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
@@ -283,42 +383,59 @@ static const double REAL_START[N_REAL] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 0.0, 1310.0, 36.0,
-    40.0, 520.0, 2100.0, 2450.0, 1.35, 1.41,
-    1.5, 1.51, 0.54, 0.07, 0.1, 0.0,
-    25000.0, 29000.0, 1700.0, 2600.0, 1800.0, 2800.0,
-    10000.0, 4500.0, 0.07, 0.09, 150000.0, 0.95,
-    1.15, 0.1, 0.04, 0.02, 0.12, 1.205,
-    0.29, 2.2, 9.81, 8000.0, 0.00025, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    16.7, 1.0, 0.316, 0.205, 0.55, 0.2032,
-    0.1651, 4000.0, 210000.0, 50.0, 8.4, 0.27,
-    0.07, -1.5, 1.5, -1.5708, 1.5708, -0.2618,
-    0.2618, 100.0, 10000.0, 1.0, 1.0, 1.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    1310.0, 36.0, 40.0, 520.0, 2100.0, 2450.0,
+    1.35, 1.41, 1.5, 1.51, 0.54, 0.07,
+    0.1, 0.0, 25000.0, 29000.0, 1700.0, 2600.0,
+    1800.0, 2800.0, 10000.0, 4500.0, 0.07, 0.09,
+    150000.0, 0.95, 1.15, 0.1, 0.04, 0.8,
+    0.65, 4.363e-06, 1.745e-06, 6.109e-05, 0.02, 0.12,
+    1.205, 0.29, 2.2, 9.81, 8000.0, 0.00025,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 1.78, 0.84, 1.03, 0.0, 10.0,
+    20.0, 30.0, 40.0, 50.0, 60.0, 70.0,
+    80.0, 90.0, 100.0, 110.0, 120.0, 130.0,
+    140.0, 150.0, 160.0, 170.0, 180.0, 190.0,
+    200.0, 210.0, 220.0, 230.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.0, 16.7, 1.0,
+    0.316, 0.205, 0.55, 0.2032, 0.1651, 4000.0,
+    210000.0, 50.0, 8.4, 0.27, 0.07, -1.5,
+    1.5, -1.5708, 1.5708, -0.2618, 0.2618, 100.0,
+    10000.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
     1.0, 1.0, 1.0, 1.0, 1.0, 1.0,
-    1.0, 1.0, 1.0, 1.0, 1.6, 1.17,
-    -0.09, 0.0, 0.3, 0.15, -0.05, 0.08,
-    22.0, -1.5, 0.2, 0.0, 0.0, 0.0,
-    0.0, 11.0, 10.0, 1.0, -0.35, -0.4,
-    0.0, 0.85, 0.35, 0.1, 0.01, 0.0,
-    0.0, 0.0, 1.35, 1.05, -0.1, 3.0,
-    -0.8, -0.4, 0.0, -2.0, -20.0, 1.8,
-    0.5, 0.0, 0.0, 0.03, 0.0, 0.0,
-    -0.25, -0.05, 8.0, 7.5, 0.0, 1.05,
-    -0.2, 0.1, 0.0, 0.0, 0.0, 0.0,
-    0.0, 20.0, 1.9, 10.0, 1.8, 1.9,
-    12.0, -1.2, -0.4, 0.0, 0.0, 10.0,
-    0.0, 1.15, 0.09, -0.005, 0.0, 0.0,
-    0.0, 0.0, -0.05, 0.0, -2.5, 0.5,
-    0.0, 0.0, 0.0, 0.0, 0.0, 0.05,
-    0.0, 0.0, 0.02, 0.0, 0.0,
+    1.0, 1.0, 1.6, 1.17, -0.09, 0.0,
+    0.3, 0.15, -0.05, 0.08, 22.0, -1.5,
+    0.2, 0.0, 0.0, 0.0, 0.0, 11.0,
+    10.0, 1.0, -0.35, -0.4, 0.0, 0.85,
+    0.35, 0.1, 0.01, 0.0, 0.0, 0.0,
+    1.35, 1.05, -0.1, 3.0, -0.8, -0.4,
+    0.0, -2.0, -20.0, 1.8, 0.5, 0.0,
+    0.0, 0.03, 0.0, 0.0, -0.25, -0.05,
+    8.0, 7.5, 0.0, 1.05, -0.2, 0.1,
+    0.0, 0.0, 0.0, 0.0, 0.0, 20.0,
+    1.9, 10.0, 1.8, 1.9, 12.0, -1.2,
+    -0.4, 0.0, 0.0, 10.0, 0.0, 1.15,
+    0.09, -0.005, 0.0, 0.0, 0.0, 0.0,
+    -0.05, 0.0, -2.5, 0.5, 0.0, 0.0,
+    0.0, 0.0, 0.0, 0.05, 0.0, 0.0,
+    0.02, 0.0, 0.0,
 };
 static const int REAL_KIND[N_REAL] = {
     2, 2, 2, 2, 2, 2,
     2, 2, 2, 2, 2, 2,
-    2, 3, 3, 3, 3, 3,
+    2, 2, 2, 2, 2, 3,
     3, 3, 3, 3, 3, 3,
     3, 3, 3, 3, 3, 3,
     3, 3, 3, 3, 3, 3,
@@ -326,7 +443,10 @@ static const int REAL_KIND[N_REAL] = {
     3, 3, 3, 3, 3, 3,
     3, 3, 3, 3, 3, 3,
     3, 3, 3, 3, 3, 3,
-    3, 3, 3, 3, 0, 0,
+    3, 3, 3, 3, 3, 3,
+    3, 3, 3, 3, 3, 3,
+    3, 3, 3, 3, 3, 3,
+    3, 3, 3, 3, 3, 3,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
@@ -356,50 +476,81 @@ static const int REAL_KIND[N_REAL] = {
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
-    0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0, 0,
 };
 static const char *const REAL_NAME[N_REAL] = {
     "drive_torque_fl", "drive_torque_fr", "drive_torque_rl", "drive_torque_rr", "brake_torque_fl", "brake_torque_fr",
     "brake_torque_rl", "brake_torque_rr", "delta_fl", "delta_fr", "driveline_inertia_rl", "driveline_inertia_rr",
-    "mu", "x", "y", "z", "psi", "vx",
-    "vy", "vz", "speed", "ax", "ay", "yaw_rate",
-    "roll", "pitch", "roll_rate", "pitch_rate", "beta", "distance",
+    "mu", "mu_fl", "mu_fr", "mu_rl", "mu_rr", "x",
+    "y", "z", "psi", "vx", "vy", "vz",
+    "speed", "ax", "ay", "yaw_rate", "roll", "pitch",
+    "roll_rate", "pitch_rate", "beta", "distance", "corner_x_fl", "corner_y_fl",
+    "corner_x_fr", "corner_y_fr", "corner_x_rl", "corner_y_rl", "corner_x_rr", "corner_y_rr",
     "omega_fl", "omega_fr", "omega_rl", "omega_rr", "kappa_fl", "kappa_fr",
     "kappa_rl", "kappa_rr", "alpha_fl", "alpha_fr", "alpha_rl", "alpha_rr",
     "Fx_fl", "Fx_fr", "Fx_rl", "Fx_rr", "Fy_fl", "Fy_fr",
     "Fy_rl", "Fy_rr", "Fz_fl", "Fz_fr", "Fz_rl", "Fz_rr",
-    "Mz_fl", "Mz_fr", "Mz_rl", "Mz_rr", "susp_travel_fl", "susp_travel_fr",
-    "susp_travel_rl", "susp_travel_rr", "rack_force", "energy", "m_sprung", "m_unsprung_f",
-    "m_unsprung_r", "Ixx", "Iyy", "Izz", "lf", "lr",
-    "track_f", "track_r", "h_cg", "h_rc_f", "h_rc_r", "h_pc",
-    "k_spring_f", "k_spring_r", "c_bump_f", "c_rebound_f", "c_bump_r", "c_rebound_r",
-    "k_arb_f", "k_arb_r", "bump_stop_travel", "rebound_stop_travel", "k_bump_stop", "I_wheel_f",
-    "I_wheel_r", "roll_steer_f", "roll_steer_r", "caster_trail", "steering_arm", "rho_air",
-    "cd", "frontal_area", "g", "tyre_low_speed_damping", "max_substep", "x0",
-    "y0", "psi0", "vx0", "heave0", "roll0", "pitch0",
-    "LONGVL", "VXLOW", "UNLOADED_RADIUS", "WIDTH", "ASPECT_RATIO", "RIM_RADIUS",
-    "RIM_WIDTH", "FNOMIN", "VERTICAL_STIFFNESS", "VERTICAL_DAMPING", "BREFF", "DREFF",
-    "FREFF", "KPUMIN", "KPUMAX", "ALPMIN", "ALPMAX", "CAMMIN",
-    "CAMMAX", "FZMIN", "FZMAX", "LFZO", "LCX", "LMUX",
-    "LEX", "LKX", "LHX", "LVX", "LGAX", "LCY",
-    "LMUY", "LEY", "LKY", "LHY", "LVY", "LGAY",
-    "LTR", "LRES", "LGAZ", "LXAL", "LYKA", "LVYKA",
-    "LS", "LSGKP", "LSGAL", "LMY", "PCX1", "PDX1",
-    "PDX2", "PDX3", "PEX1", "PEX2", "PEX3", "PEX4",
-    "PKX1", "PKX2", "PKX3", "PHX1", "PHX2", "PVX1",
-    "PVX2", "RBX1", "RBX2", "RCX1", "REX1", "REX2",
-    "RHX1", "PTX1", "PTX2", "PTX3", "QSY1", "QSY2",
-    "QSY3", "QSY4", "PCY1", "PDY1", "PDY2", "PDY3",
-    "PEY1", "PEY2", "PEY3", "PEY4", "PKY1", "PKY2",
-    "PKY3", "PHY1", "PHY2", "PHY3", "PVY1", "PVY2",
-    "PVY3", "PVY4", "RBY1", "RBY2", "RBY3", "RCY1",
-    "REY1", "REY2", "RHY1", "RHY2", "RVY1", "RVY2",
-    "RVY3", "RVY4", "RVY5", "RVY6", "PTY1", "PTY2",
-    "QBZ1", "QBZ2", "QBZ3", "QBZ4", "QBZ5", "QBZ9",
-    "QBZ10", "QCZ1", "QDZ1", "QDZ2", "QDZ3", "QDZ4",
-    "QDZ6", "QDZ7", "QDZ8", "QDZ9", "QEZ1", "QEZ2",
-    "QEZ3", "QEZ4", "QEZ5", "QHZ1", "QHZ2", "QHZ3",
-    "QHZ4", "SSZ1", "SSZ2", "SSZ3", "SSZ4",
+    "Mz_fl", "Mz_fr", "Mz_rl", "Mz_rr", "gamma_fl", "gamma_fr",
+    "gamma_rl", "gamma_rr", "road_z_fl", "road_z_fr", "road_z_rl", "road_z_rr",
+    "susp_travel_fl", "susp_travel_fr", "susp_travel_rl", "susp_travel_rr", "rack_force", "energy",
+    "m_sprung", "m_unsprung_f", "m_unsprung_r", "Ixx", "Iyy", "Izz",
+    "lf", "lr", "track_f", "track_r", "h_cg", "h_rc_f",
+    "h_rc_r", "h_pc", "k_spring_f", "k_spring_r", "c_bump_f", "c_rebound_f",
+    "c_bump_r", "c_rebound_r", "k_arb_f", "k_arb_r", "bump_stop_travel", "rebound_stop_travel",
+    "k_bump_stop", "I_wheel_f", "I_wheel_r", "roll_steer_f", "roll_steer_r", "roll_camber_f",
+    "roll_camber_r", "compliance_steer_f", "compliance_steer_r", "kingpin_compliance", "caster_trail", "steering_arm",
+    "rho_air", "cd", "frontal_area", "g", "tyre_low_speed_damping", "max_substep",
+    "x0", "y0", "psi0", "vx0", "heave0", "roll0",
+    "pitch0", "body_width", "front_overhang", "rear_overhang", "road_x_00", "road_x_01",
+    "road_x_02", "road_x_03", "road_x_04", "road_x_05", "road_x_06", "road_x_07",
+    "road_x_08", "road_x_09", "road_x_10", "road_x_11", "road_x_12", "road_x_13",
+    "road_x_14", "road_x_15", "road_x_16", "road_x_17", "road_x_18", "road_x_19",
+    "road_x_20", "road_x_21", "road_x_22", "road_x_23", "road_z_left_00", "road_z_left_01",
+    "road_z_left_02", "road_z_left_03", "road_z_left_04", "road_z_left_05", "road_z_left_06", "road_z_left_07",
+    "road_z_left_08", "road_z_left_09", "road_z_left_10", "road_z_left_11", "road_z_left_12", "road_z_left_13",
+    "road_z_left_14", "road_z_left_15", "road_z_left_16", "road_z_left_17", "road_z_left_18", "road_z_left_19",
+    "road_z_left_20", "road_z_left_21", "road_z_left_22", "road_z_left_23", "road_z_right_00", "road_z_right_01",
+    "road_z_right_02", "road_z_right_03", "road_z_right_04", "road_z_right_05", "road_z_right_06", "road_z_right_07",
+    "road_z_right_08", "road_z_right_09", "road_z_right_10", "road_z_right_11", "road_z_right_12", "road_z_right_13",
+    "road_z_right_14", "road_z_right_15", "road_z_right_16", "road_z_right_17", "road_z_right_18", "road_z_right_19",
+    "road_z_right_20", "road_z_right_21", "road_z_right_22", "road_z_right_23", "LONGVL", "VXLOW",
+    "UNLOADED_RADIUS", "WIDTH", "ASPECT_RATIO", "RIM_RADIUS", "RIM_WIDTH", "FNOMIN",
+    "VERTICAL_STIFFNESS", "VERTICAL_DAMPING", "BREFF", "DREFF", "FREFF", "KPUMIN",
+    "KPUMAX", "ALPMIN", "ALPMAX", "CAMMIN", "CAMMAX", "FZMIN",
+    "FZMAX", "LFZO", "LCX", "LMUX", "LEX", "LKX",
+    "LHX", "LVX", "LGAX", "LCY", "LMUY", "LEY",
+    "LKY", "LHY", "LVY", "LGAY", "LTR", "LRES",
+    "LGAZ", "LXAL", "LYKA", "LVYKA", "LS", "LSGKP",
+    "LSGAL", "LMY", "PCX1", "PDX1", "PDX2", "PDX3",
+    "PEX1", "PEX2", "PEX3", "PEX4", "PKX1", "PKX2",
+    "PKX3", "PHX1", "PHX2", "PVX1", "PVX2", "RBX1",
+    "RBX2", "RCX1", "REX1", "REX2", "RHX1", "PTX1",
+    "PTX2", "PTX3", "QSY1", "QSY2", "QSY3", "QSY4",
+    "PCY1", "PDY1", "PDY2", "PDY3", "PEY1", "PEY2",
+    "PEY3", "PEY4", "PKY1", "PKY2", "PKY3", "PHY1",
+    "PHY2", "PHY3", "PVY1", "PVY2", "PVY3", "PVY4",
+    "RBY1", "RBY2", "RBY3", "RCY1", "REY1", "REY2",
+    "RHY1", "RHY2", "RVY1", "RVY2", "RVY3", "RVY4",
+    "RVY5", "RVY6", "PTY1", "PTY2", "QBZ1", "QBZ2",
+    "QBZ3", "QBZ4", "QBZ5", "QBZ9", "QBZ10", "QCZ1",
+    "QDZ1", "QDZ2", "QDZ3", "QDZ4", "QDZ6", "QDZ7",
+    "QDZ8", "QDZ9", "QEZ1", "QEZ2", "QEZ3", "QEZ4",
+    "QEZ5", "QHZ1", "QHZ2", "QHZ3", "QHZ4", "SSZ1",
+    "SSZ2", "SSZ3", "SSZ4",
 };
 static const int INTEGER_START[N_INTEGER_ALLOC] = {
     6,

@@ -10,14 +10,18 @@
 
 enum { PATH_LINE = 0, PATH_CIRCLE = 1, PATH_DLC = 2 };
 
-/* ISO 3888-1 double lane change centre line: sections 15 m (entry), 30 m (change),
- * 25 m (side lane), 25 m (change back), 15 m + 15 m (exit); half-cosine transitions */
+/* lane-change centre line (ISO 3888-1 double lane change, ISO 3888-2 obstacle avoidance):
+ * entry lane at 0 (section 1), half-cosine change-over (section 2) to the side lane at
+ * dlc_offset (section 3), half-cosine change-back (section 4) to the exit lane at
+ * dlc_exit_offset (section 5 onwards) */
 static double dlc_y(const ModelData *d, double x) {
-    double s = x - R(dlc_start), off = R(dlc_offset);
-    if (s <= 15.0 || s >= 95.0) return 0.0;
-    if (s < 45.0) return off * 0.5 * (1.0 - cos(M_PI * (s - 15.0) / 30.0));
-    if (s <= 70.0) return off;
-    return off * 0.5 * (1.0 + cos(M_PI * (s - 70.0) / 25.0));
+    double s = x - R(dlc_start), off = R(dlc_offset), ex = R(dlc_exit_offset);
+    double s1 = R(dlc_len_1), s2 = s1 + R(dlc_len_2), s3 = s2 + R(dlc_len_3), s4 = s3 + R(dlc_len_4);
+    if (s <= s1) return 0.0;
+    if (s < s2) return off * 0.5 * (1.0 - cos(M_PI * (s - s1) / (s2 - s1)));
+    if (s <= s3) return off;
+    if (s < s4) return ex + (off - ex) * 0.5 * (1.0 + cos(M_PI * (s - s3) / (s4 - s3)));
+    return ex;
 }
 
 static double line_y(const ModelData *d, double x) {
@@ -54,7 +58,9 @@ static double pursuit_command(ModelData *d) {
     xl = cos(psi) * dx + sin(psi) * dy;
     yl = -sin(psi) * dx + cos(psi) * dy;
     eta = atan2(yl, xl);
-    delta = atan(2.0 * R(wheelbase) * sin(eta) / hypot(dx, dy));
+    /* pure pursuit: the arc through the goal point; the steer it needs on this car is
+     * (L + K*v^2)*curvature, the driver's learned understeer K as a feed-forward gain */
+    delta = atan(2.0 * R(wheelbase) * sin(eta) / hypot(dx, dy)) * (1.0 + R(understeer_comp) * v * v / R(wheelbase));
     S->gx = gx;
     S->gy = gy;
     S->err = err;
@@ -89,7 +95,7 @@ static void speed_control(ModelData *d, double h, double *thr, double *brake) {
 }
 
 int model_initialize(Instance *inst) {
-    static const int positive[] = {R_wheelbase, R_steering_ratio, R_steer_max, R_steer_rate_max, R_path_radius};
+    static const int positive[] = {R_wheelbase, R_steering_ratio, R_steer_max, R_steer_rate_max, R_path_radius, R_dlc_len_2, R_dlc_len_4};
     ModelData *d = &inst->d;
     ModelState *S = &d->s;
     double thr = R(throttle_in), brake = R(brake_in);

@@ -3,12 +3,12 @@
 #define MODEL_VARS_H
 
 #define MODEL_IDENTIFIER_STR "driver"
-#define MODEL_GUID "{5a5a0e0b-2c15-574c-b1de-18e92a58241f}"
-#define N_REAL 31
+#define MODEL_GUID "{2d6877ca-6ec4-57d1-87e0-2301bf34c10d}"
+#define N_REAL 37
 #define N_INTEGER 3
 #define N_BOOLEAN 0
-#define VR_INTEGER_BASE 31
-#define VR_BOOLEAN_BASE 34
+#define VR_INTEGER_BASE 37
+#define VR_BOOLEAN_BASE 40
 #define N_INTEGER_ALLOC (N_INTEGER > 0 ? N_INTEGER : 1)
 #define N_BOOLEAN_ALLOC (N_BOOLEAN > 0 ? N_BOOLEAN : 1)
 
@@ -38,32 +38,39 @@
 #define R_path_radius 15 /* parameter [m] */
 #define R_dlc_start 16 /* parameter [m] */
 #define R_dlc_offset 17 /* parameter [m] */
-#define R_preview_time 18 /* parameter [s] */
-#define R_preview_min 19 /* parameter [m] */
-#define R_wheelbase 20 /* parameter [m] */
-#define R_steering_ratio 21 /* parameter */
-#define R_steer_max 22 /* parameter [rad] */
-#define R_steer_rate_max 23 /* parameter [rad/s] */
-#define R_driver_lag 24 /* parameter [s] */
-#define R_target_speed0 25 /* parameter [m/s] */
-#define R_target_accel 26 /* parameter [m/s2] */
-#define R_speed_kp 27 /* parameter */
-#define R_speed_ki 28 /* parameter */
-#define R_brake_gain 29 /* parameter [N.s/m] */
-#define R_brake_max 30 /* parameter [N] */
+#define R_dlc_exit_offset 18 /* parameter [m] */
+#define R_dlc_len_1 19 /* parameter [m] */
+#define R_dlc_len_2 20 /* parameter [m] */
+#define R_dlc_len_3 21 /* parameter [m] */
+#define R_dlc_len_4 22 /* parameter [m] */
+#define R_preview_time 23 /* parameter [s] */
+#define R_preview_min 24 /* parameter [m] */
+#define R_wheelbase 25 /* parameter [m] */
+#define R_steering_ratio 26 /* parameter */
+#define R_understeer_comp 27 /* parameter [rad.s2/m] */
+#define R_steer_max 28 /* parameter [rad] */
+#define R_steer_rate_max 29 /* parameter [rad/s] */
+#define R_driver_lag 30 /* parameter [s] */
+#define R_target_speed0 31 /* parameter [m/s] */
+#define R_target_accel 32 /* parameter [m/s2] */
+#define R_speed_kp 33 /* parameter */
+#define R_speed_ki 34 /* parameter */
+#define R_brake_gain 35 /* parameter [N.s/m] */
+#define R_brake_max 36 /* parameter [N] */
 
-/* Integer variables: index into d.i[], value reference = index + 31 */
+/* Integer variables: index into d.i[], value reference = index + 37 */
 #define I_steer_mode 0 /* parameter */
 #define I_speed_mode 1 /* parameter */
 #define I_path 2 /* parameter */
 
-/* Boolean variables: index into d.b[], value reference = index + 34 */
+/* Boolean variables: index into d.b[], value reference = index + 40 */
 
 static const double REAL_START[N_REAL] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 40.0, 20.0, 3.5,
-    0.6, 4.0, 2.76, 15.1, 8.0, 15.0,
+    0.0, 15.0, 30.0, 25.0, 25.0, 0.6,
+    4.0, 2.76, 15.1, 0.0054, 8.0, 15.0,
     0.08, 22.22, 0.0, 0.25, 0.08, 400.0,
     600.0,
 };
@@ -73,13 +80,15 @@ static const int REAL_KIND[N_REAL] = {
     3, 3, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
     0,
 };
 static const char *const REAL_NAME[N_REAL] = {
     "throttle_in", "brake_in", "steering_in", "x", "y", "psi",
     "vx", "throttle", "brake_pedal_force", "steering_wheel_angle", "path_error", "target_speed",
     "path_x", "path_y", "path_offset", "path_radius", "dlc_start", "dlc_offset",
-    "preview_time", "preview_min", "wheelbase", "steering_ratio", "steer_max", "steer_rate_max",
+    "dlc_exit_offset", "dlc_len_1", "dlc_len_2", "dlc_len_3", "dlc_len_4", "preview_time",
+    "preview_min", "wheelbase", "steering_ratio", "understeer_comp", "steer_max", "steer_rate_max",
     "driver_lag", "target_speed0", "target_accel", "speed_kp", "speed_ki", "brake_gain",
     "brake_max",
 };

@@ -3,12 +3,12 @@
 #define MODEL_VARS_H
 
 #define MODEL_IDENTIFIER_STR "powertrain"
-#define MODEL_GUID "{a5e17d31-bf1f-5d39-8afa-6e13695db1e7}"
-#define N_REAL 88
+#define MODEL_GUID "{052abfaa-cf79-5fa7-aab5-e66fb31a3443}"
+#define N_REAL 89
 #define N_INTEGER 3
 #define N_BOOLEAN 2
-#define VR_INTEGER_BASE 88
-#define VR_BOOLEAN_BASE 91
+#define VR_INTEGER_BASE 89
+#define VR_BOOLEAN_BASE 92
 #define N_INTEGER_ALLOC (N_INTEGER > 0 ? N_INTEGER : 1)
 #define N_BOOLEAN_ALLOC (N_BOOLEAN > 0 ? N_BOOLEAN : 1)
 
@@ -21,100 +21,101 @@
 
 /* Real variables: index into d.r[], value reference = index + 0 */
 #define R_throttle 0 /* input */
-#define R_omega_rl 1 /* input [rad/s] */
-#define R_omega_rr 2 /* input [rad/s] */
-#define R_drive_torque_fl 3 /* output [N.m] */
-#define R_drive_torque_fr 4 /* output [N.m] */
-#define R_drive_torque_rl 5 /* output [N.m] */
-#define R_drive_torque_rr 6 /* output [N.m] */
-#define R_driveline_inertia_rl 7 /* output [kg.m2] */
-#define R_driveline_inertia_rr 8 /* output [kg.m2] */
-#define R_engine_speed 9 /* output [rpm] */
-#define R_engine_torque 10 /* output [N.m] */
-#define R_turbine_speed 11 /* output [rpm] */
-#define R_converter_torque 12 /* output [N.m] */
-#define R_lockup 13 /* output */
-#define R_boost 14 /* output */
-#define R_fuel_flow 15 /* output [g/s] */
-#define R_fuel_used 16 /* output [g] */
-#define R_vehicle_speed 17 /* output [m/s] */
-#define R_engine_inertia 18 /* parameter [kg.m2] */
-#define R_turbine_inertia 19 /* parameter [kg.m2] */
-#define R_output_inertia 20 /* parameter [kg.m2] */
-#define R_idle_speed 21 /* parameter [rpm] */
-#define R_rev_limit 22 /* parameter [rpm] */
-#define R_engine_speed0 23 /* parameter [rpm] */
-#define R_wot_torque_800 24 /* parameter [N.m] */
-#define R_wot_torque_1000 25 /* parameter [N.m] */
-#define R_wot_torque_1250 26 /* parameter [N.m] */
-#define R_wot_torque_1500 27 /* parameter [N.m] */
-#define R_wot_torque_2000 28 /* parameter [N.m] */
-#define R_wot_torque_3000 29 /* parameter [N.m] */
-#define R_wot_torque_4000 30 /* parameter [N.m] */
-#define R_wot_torque_4500 31 /* parameter [N.m] */
-#define R_wot_torque_5000 32 /* parameter [N.m] */
-#define R_wot_torque_5500 33 /* parameter [N.m] */
-#define R_wot_torque_6000 34 /* parameter [N.m] */
-#define R_wot_torque_6500 35 /* parameter [N.m] */
-#define R_wot_torque_7000 36 /* parameter [N.m] */
-#define R_friction_c0 37 /* parameter [N.m] */
-#define R_friction_c1 38 /* parameter [N.m] */
-#define R_friction_c2 39 /* parameter [N.m] */
-#define R_na_fraction 40 /* parameter */
-#define R_tau_turbo 41 /* parameter [s] */
-#define R_idle_kp 42 /* parameter */
-#define R_idle_ki 43 /* parameter */
-#define R_bsfc_scale 44 /* parameter */
-#define R_tc_k_stall 45 /* parameter */
-#define R_tc_tr_stall 46 /* parameter */
-#define R_tc_coupling_sr 47 /* parameter */
-#define R_lockup_min_speed 48 /* parameter [m/s] */
-#define R_lockup_max_torque 49 /* parameter [N.m] */
-#define R_lockup_slip 50 /* parameter [rpm] */
-#define R_gear_ratio_1 51 /* parameter */
-#define R_gear_ratio_2 52 /* parameter */
-#define R_gear_ratio_3 53 /* parameter */
-#define R_gear_ratio_4 54 /* parameter */
-#define R_gear_ratio_5 55 /* parameter */
-#define R_gear_ratio_6 56 /* parameter */
-#define R_gear_ratio_R 57 /* parameter */
-#define R_final_drive 58 /* parameter */
-#define R_efficiency 59 /* parameter */
-#define R_shift_time 60 /* parameter [s] */
-#define R_shift_torque_reduction 61 /* parameter */
-#define R_min_gear_hold 62 /* parameter [s] */
-#define R_wheel_radius 63 /* parameter [m] */
-#define R_park_damping 64 /* parameter [N.m.s/rad] */
-#define R_park_max_torque 65 /* parameter [N.m] */
-#define R_up12_v0 66 /* parameter [km/h] */
-#define R_up12_v1 67 /* parameter [km/h] */
-#define R_up23_v0 68 /* parameter [km/h] */
-#define R_up23_v1 69 /* parameter [km/h] */
-#define R_up34_v0 70 /* parameter [km/h] */
-#define R_up34_v1 71 /* parameter [km/h] */
-#define R_up45_v0 72 /* parameter [km/h] */
-#define R_up45_v1 73 /* parameter [km/h] */
-#define R_up56_v0 74 /* parameter [km/h] */
-#define R_up56_v1 75 /* parameter [km/h] */
-#define R_dn21_v0 76 /* parameter [km/h] */
-#define R_dn21_v1 77 /* parameter [km/h] */
-#define R_dn32_v0 78 /* parameter [km/h] */
-#define R_dn32_v1 79 /* parameter [km/h] */
-#define R_dn43_v0 80 /* parameter [km/h] */
-#define R_dn43_v1 81 /* parameter [km/h] */
-#define R_dn54_v0 82 /* parameter [km/h] */
-#define R_dn54_v1 83 /* parameter [km/h] */
-#define R_dn65_v0 84 /* parameter [km/h] */
-#define R_dn65_v1 85 /* parameter [km/h] */
-#define R_v0 86 /* parameter [m/s] */
-#define R_dyno_speed 87 /* parameter [rpm] */
+#define R_torque_reduction 1 /* input */
+#define R_omega_rl 2 /* input [rad/s] */
+#define R_omega_rr 3 /* input [rad/s] */
+#define R_drive_torque_fl 4 /* output [N.m] */
+#define R_drive_torque_fr 5 /* output [N.m] */
+#define R_drive_torque_rl 6 /* output [N.m] */
+#define R_drive_torque_rr 7 /* output [N.m] */
+#define R_driveline_inertia_rl 8 /* output [kg.m2] */
+#define R_driveline_inertia_rr 9 /* output [kg.m2] */
+#define R_engine_speed 10 /* output [rpm] */
+#define R_engine_torque 11 /* output [N.m] */
+#define R_turbine_speed 12 /* output [rpm] */
+#define R_converter_torque 13 /* output [N.m] */
+#define R_lockup 14 /* output */
+#define R_boost 15 /* output */
+#define R_fuel_flow 16 /* output [g/s] */
+#define R_fuel_used 17 /* output [g] */
+#define R_vehicle_speed 18 /* output [m/s] */
+#define R_engine_inertia 19 /* parameter [kg.m2] */
+#define R_turbine_inertia 20 /* parameter [kg.m2] */
+#define R_output_inertia 21 /* parameter [kg.m2] */
+#define R_idle_speed 22 /* parameter [rpm] */
+#define R_rev_limit 23 /* parameter [rpm] */
+#define R_engine_speed0 24 /* parameter [rpm] */
+#define R_wot_torque_800 25 /* parameter [N.m] */
+#define R_wot_torque_1000 26 /* parameter [N.m] */
+#define R_wot_torque_1250 27 /* parameter [N.m] */
+#define R_wot_torque_1500 28 /* parameter [N.m] */
+#define R_wot_torque_2000 29 /* parameter [N.m] */
+#define R_wot_torque_3000 30 /* parameter [N.m] */
+#define R_wot_torque_4000 31 /* parameter [N.m] */
+#define R_wot_torque_4500 32 /* parameter [N.m] */
+#define R_wot_torque_5000 33 /* parameter [N.m] */
+#define R_wot_torque_5500 34 /* parameter [N.m] */
+#define R_wot_torque_6000 35 /* parameter [N.m] */
+#define R_wot_torque_6500 36 /* parameter [N.m] */
+#define R_wot_torque_7000 37 /* parameter [N.m] */
+#define R_friction_c0 38 /* parameter [N.m] */
+#define R_friction_c1 39 /* parameter [N.m] */
+#define R_friction_c2 40 /* parameter [N.m] */
+#define R_na_fraction 41 /* parameter */
+#define R_tau_turbo 42 /* parameter [s] */
+#define R_idle_kp 43 /* parameter */
+#define R_idle_ki 44 /* parameter */
+#define R_bsfc_scale 45 /* parameter */
+#define R_tc_k_stall 46 /* parameter */
+#define R_tc_tr_stall 47 /* parameter */
+#define R_tc_coupling_sr 48 /* parameter */
+#define R_lockup_min_speed 49 /* parameter [m/s] */
+#define R_lockup_max_torque 50 /* parameter [N.m] */
+#define R_lockup_slip 51 /* parameter [rpm] */
+#define R_gear_ratio_1 52 /* parameter */
+#define R_gear_ratio_2 53 /* parameter */
+#define R_gear_ratio_3 54 /* parameter */
+#define R_gear_ratio_4 55 /* parameter */
+#define R_gear_ratio_5 56 /* parameter */
+#define R_gear_ratio_6 57 /* parameter */
+#define R_gear_ratio_R 58 /* parameter */
+#define R_final_drive 59 /* parameter */
+#define R_efficiency 60 /* parameter */
+#define R_shift_time 61 /* parameter [s] */
+#define R_shift_torque_reduction 62 /* parameter */
+#define R_min_gear_hold 63 /* parameter [s] */
+#define R_wheel_radius 64 /* parameter [m] */
+#define R_park_damping 65 /* parameter [N.m.s/rad] */
+#define R_park_max_torque 66 /* parameter [N.m] */
+#define R_up12_v0 67 /* parameter [km/h] */
+#define R_up12_v1 68 /* parameter [km/h] */
+#define R_up23_v0 69 /* parameter [km/h] */
+#define R_up23_v1 70 /* parameter [km/h] */
+#define R_up34_v0 71 /* parameter [km/h] */
+#define R_up34_v1 72 /* parameter [km/h] */
+#define R_up45_v0 73 /* parameter [km/h] */
+#define R_up45_v1 74 /* parameter [km/h] */
+#define R_up56_v0 75 /* parameter [km/h] */
+#define R_up56_v1 76 /* parameter [km/h] */
+#define R_dn21_v0 77 /* parameter [km/h] */
+#define R_dn21_v1 78 /* parameter [km/h] */
+#define R_dn32_v0 79 /* parameter [km/h] */
+#define R_dn32_v1 80 /* parameter [km/h] */
+#define R_dn43_v0 81 /* parameter [km/h] */
+#define R_dn43_v1 82 /* parameter [km/h] */
+#define R_dn54_v0 83 /* parameter [km/h] */
+#define R_dn54_v1 84 /* parameter [km/h] */
+#define R_dn65_v0 85 /* parameter [km/h] */
+#define R_dn65_v1 86 /* parameter [km/h] */
+#define R_v0 87 /* parameter [m/s] */
+#define R_dyno_speed 88 /* parameter [rpm] */
 
-/* Integer variables: index into d.i[], value reference = index + 88 */
+/* Integer variables: index into d.i[], value reference = index + 89 */
 #define I_gear_selector 0 /* input */
 #define I_gear 1 /* output */
 #define I_lockup_min_gear 2 /* parameter */
 
-/* Boolean variables: index into d.b[], value reference = index + 91 */
+/* Boolean variables: index into d.b[], value reference = index + 92 */
 #define B_shifting 0 /* output */
 #define B_dyno_mode 1 /* parameter */
 
@@ -122,23 +123,24 @@ static const double REAL_START[N_REAL] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.2, 0.06, 0.03, 750.0, 6800.0, 750.0,
-    130.0, 180.0, 270.0, 270.0, 270.0, 270.0,
-    270.0, 270.0, 262.0, 232.0, 205.0, 180.0,
-    150.0, 11.0, 3.5, 0.35, 0.55, 0.35,
-    0.002, 0.004, 1.0, 140.0, 2.1, 0.87,
-    12.0, 450.0, 30.0, 4.17, 2.34, 1.52,
-    1.14, 0.87, 0.69, 3.4, 3.23, 0.94,
-    0.35, 0.3, 1.0, 0.307, 200.0, 2500.0,
-    15.0, 50.0, 30.0, 90.0, 45.0, 138.0,
-    60.0, 185.0, 75.0, 240.0, 8.0, 35.0,
-    20.0, 70.0, 32.0, 110.0, 45.0, 150.0,
-    58.0, 190.0, 0.0, 2000.0,
+    0.0, 0.2, 0.06, 0.03, 750.0, 6800.0,
+    750.0, 130.0, 180.0, 270.0, 270.0, 270.0,
+    270.0, 270.0, 270.0, 262.0, 232.0, 205.0,
+    180.0, 150.0, 11.0, 3.5, 0.35, 0.55,
+    0.35, 0.002, 0.004, 1.0, 140.0, 2.1,
+    0.87, 12.0, 450.0, 30.0, 4.17, 2.34,
+    1.52, 1.14, 0.87, 0.69, 3.4, 3.23,
+    0.94, 0.35, 0.3, 1.0, 0.307, 200.0,
+    2500.0, 15.0, 50.0, 30.0, 90.0, 45.0,
+    138.0, 60.0, 185.0, 75.0, 240.0, 8.0,
+    35.0, 20.0, 70.0, 32.0, 110.0, 45.0,
+    150.0, 58.0, 190.0, 0.0, 2000.0,
 };
 static const int REAL_KIND[N_REAL] = {
-    2, 2, 2, 3, 3, 3,
+    2, 2, 2, 2, 3, 3,
     3, 3, 3, 3, 3, 3,
     3, 3, 3, 3, 3, 3,
+    3, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
@@ -149,25 +151,24 @@ static const int REAL_KIND[N_REAL] = {
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
-    0, 0, 0, 0, 0, 0,
-    0, 0, 0, 0,
+    0, 0, 0, 0, 0,
 };
 static const char *const REAL_NAME[N_REAL] = {
-    "throttle", "omega_rl", "omega_rr", "drive_torque_fl", "drive_torque_fr", "drive_torque_rl",
-    "drive_torque_rr", "driveline_inertia_rl", "driveline_inertia_rr", "engine_speed", "engine_torque", "turbine_speed",
-    "converter_torque", "lockup", "boost", "fuel_flow", "fuel_used", "vehicle_speed",
-    "engine_inertia", "turbine_inertia", "output_inertia", "idle_speed", "rev_limit", "engine_speed0",
-    "wot_torque_800", "wot_torque_1000", "wot_torque_1250", "wot_torque_1500", "wot_torque_2000", "wot_torque_3000",
-    "wot_torque_4000", "wot_torque_4500", "wot_torque_5000", "wot_torque_5500", "wot_torque_6000", "wot_torque_6500",
-    "wot_torque_7000", "friction_c0", "friction_c1", "friction_c2", "na_fraction", "tau_turbo",
-    "idle_kp", "idle_ki", "bsfc_scale", "tc_k_stall", "tc_tr_stall", "tc_coupling_sr",
-    "lockup_min_speed", "lockup_max_torque", "lockup_slip", "gear_ratio_1", "gear_ratio_2", "gear_ratio_3",
-    "gear_ratio_4", "gear_ratio_5", "gear_ratio_6", "gear_ratio_R", "final_drive", "efficiency",
-    "shift_time", "shift_torque_reduction", "min_gear_hold", "wheel_radius", "park_damping", "park_max_torque",
-    "up12_v0", "up12_v1", "up23_v0", "up23_v1", "up34_v0", "up34_v1",
-    "up45_v0", "up45_v1", "up56_v0", "up56_v1", "dn21_v0", "dn21_v1",
-    "dn32_v0", "dn32_v1", "dn43_v0", "dn43_v1", "dn54_v0", "dn54_v1",
-    "dn65_v0", "dn65_v1", "v0", "dyno_speed",
+    "throttle", "torque_reduction", "omega_rl", "omega_rr", "drive_torque_fl", "drive_torque_fr",
+    "drive_torque_rl", "drive_torque_rr", "driveline_inertia_rl", "driveline_inertia_rr", "engine_speed", "engine_torque",
+    "turbine_speed", "converter_torque", "lockup", "boost", "fuel_flow", "fuel_used",
+    "vehicle_speed", "engine_inertia", "turbine_inertia", "output_inertia", "idle_speed", "rev_limit",
+    "engine_speed0", "wot_torque_800", "wot_torque_1000", "wot_torque_1250", "wot_torque_1500", "wot_torque_2000",
+    "wot_torque_3000", "wot_torque_4000", "wot_torque_4500", "wot_torque_5000", "wot_torque_5500", "wot_torque_6000",
+    "wot_torque_6500", "wot_torque_7000", "friction_c0", "friction_c1", "friction_c2", "na_fraction",
+    "tau_turbo", "idle_kp", "idle_ki", "bsfc_scale", "tc_k_stall", "tc_tr_stall",
+    "tc_coupling_sr", "lockup_min_speed", "lockup_max_torque", "lockup_slip", "gear_ratio_1", "gear_ratio_2",
+    "gear_ratio_3", "gear_ratio_4", "gear_ratio_5", "gear_ratio_6", "gear_ratio_R", "final_drive",
+    "efficiency", "shift_time", "shift_torque_reduction", "min_gear_hold", "wheel_radius", "park_damping",
+    "park_max_torque", "up12_v0", "up12_v1", "up23_v0", "up23_v1", "up34_v0",
+    "up34_v1", "up45_v0", "up45_v1", "up56_v0", "up56_v1", "dn21_v0",
+    "dn21_v1", "dn32_v0", "dn32_v1", "dn43_v0", "dn43_v1", "dn54_v0",
+    "dn54_v1", "dn65_v0", "dn65_v1", "v0", "dyno_speed",
 };
 static const int INTEGER_START[N_INTEGER_ALLOC] = {
     3, 0, 3,

@@ -347,7 +347,9 @@ int model_do_step(Instance *inst, double t, double h) {
     R(vehicle_speed) = v;
     transmission_logic(inst, thr, v * 3.6, h);
     upshifting = S->shift_t > 0.0 && S->gear > S->gear_from && S->gear_from > 0;
-    for (k = 0; k < n; k++) substep(inst, h / n, thr, w_out, upshifting);
+    /* traction control acts on the engine's torque request, not on the shift schedule */
+    for (k = 0; k < n; k++)
+        substep(inst, h / n, thr * (1.0 - rt_clamp(R(torque_reduction), 0.0, 1.0)), w_out, upshifting);
     write_outputs(d);
     return 0;
 }
