@@ -85,7 +85,8 @@ def internal_connections() -> list[tuple[str, str]]:
     c += [(f"chassis.{q}", f"esc.{q}") for q in ("yaw_rate", "ay", "vx")] + [("steering.delta_mean", "esc.delta_mean")]
     c += [(f"chassis.omega_{w}", f"esc.omega_{w}") for w in WHEELS]
     c += [(f"esc.pressure_request_{w}", f"brake.esc_pressure_{w}") for w in WHEELS]
-    c += [("esc.torque_reduction", "powertrain.torque_reduction")]
+    c += [(f"esc.pressure_cap_{w}", f"brake.esc_pressure_cap_{w}") for w in WHEELS]
+    c += [("esc.torque_reduction", "powertrain.torque_reduction"), ("brake.p_master", "esc.p_master")]
     return c
 
 

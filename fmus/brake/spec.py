@@ -20,6 +20,8 @@ def variables():
         v.append(IN(f"omega_{w}", 0.0, "rad/s", f"wheel speed {w} (from the chassis)"))
     v.append(IN("vx", 0.0, "m/s", "vehicle speed (from the chassis; the ABS reference speed)"))
     for w in WHEELS:
+        v.append(IN(f"esc_pressure_cap_{w}", 1000.0, "bar", f"largest pressure the ESC lets wheel {w} have (its inlet valve shut above it; from the ESC)", min=0.0))
+    for w in WHEELS:
         v.append(IN(f"esc_pressure_{w}", 0.0, "bar", f"pressure the ESC pump builds at wheel {w}, on top of the pedal's (from the ESC)", min=0.0))
     for w in WHEELS:
         v.append(OUT(f"brake_torque_{w}", "N.m", f"brake torque at wheel {w}: p*A_piston*mu_pad*r_eff*2"))

@@ -20,11 +20,14 @@ def variables():
         IN("ay", 0.0, "m/s2", "lateral acceleration sensor (from the chassis)"),
         IN("vx", 0.0, "m/s", "vehicle speed (from the chassis; the ECU's reference speed)"),
         IN("delta_mean", 0.0, "rad", "road-wheel steer angle (steering-angle sensor over the steering ratio, from the steering)"),
+        IN("p_master", 0.0, "bar", "master-cylinder pressure sensor (from the brake)"),
     ]
     for w in WHEELS:
         v.append(IN(f"omega_{w}", 0.0, "rad/s", f"wheel-speed sensor {w} (from the chassis)"))
     for w in WHEELS:
         v.append(OUT(f"pressure_request_{w}", "bar", f"brake pressure the ECU's pump builds at wheel {w} (to the brake)"))
+    for w in WHEELS:
+        v.append(OUT(f"pressure_cap_{w}", "bar", f"largest pressure wheel {w} may get while the driver brakes (yaw-moment limitation on split friction; p_cap_open when free)"))
     v += [
         OUT("torque_reduction", None, "fraction of the driver's throttle the ECU takes away (traction control; to the powertrain)"),
         OUT("yaw_rate_ref", "rad/s", "yaw-rate reference: bicycle model on the steer angle, limited to mu_ref*g/vx"),
@@ -40,7 +43,11 @@ def variables():
         P("kp_yaw", 600.0, "bar.s/rad", "brake pressure per rad/s of yaw-rate error beyond the deadband", min=0.0),
         P("kd_yaw", 15.0, "bar.s2/rad", "brake pressure per rad/s^2 of the yaw-rate error's rate", min=0.0),
         P("p_max", 120.0, "bar", "largest pressure the pump builds at a wheel", min=0.0),
-        P("v_min", 5.0, "m/s", "speed below which the ECU does nothing", min=0.0),
+        P("p_brake_min", 5.0, "bar", "master pressure above which the driver counts as braking (the ECU then limits pressure instead of building it)", min=0.0),
+        P("k_cap", 10.0, "s/rad", "yaw-moment limitation while braking: fraction of the master pressure taken off one side per rad/s of yaw-rate error", min=0.0),
+        P("ki_cap", 60.0, "1/rad", "the same per rad of integrated yaw-rate error (heading error)", min=0.0),
+        P("p_cap_open", 1000.0, "bar", "pressure cap that limits nothing", min=0.0),
+        P("v_min", 1.5, "m/s", "speed below which the ECU does nothing", min=0.0),
         P("wheel_radius", 0.305, "m", "rolling radius the ECU converts wheel speeds with", min=0.0),
         P("tcs_slip", 0.08, None, "drive slip of a rear wheel above which traction control cuts the torque", min=0.0),
         P("kp_tcs", 5.0, None, "torque reduction per unit of drive slip beyond tcs_slip", min=0.0),

@@ -48,7 +48,8 @@ static double inlet_pressure(const ModelData *d, int i) {
     /* the ESC's pump feeds the wheel's inlet valve with its own pressure (the changeover
      * valve shuts the master cylinder off when the pump's is higher); ABS still modulates */
     {
-        double pe = d->r[R_esc_pressure_fl + i] * BAR;
+        double pe = d->r[R_esc_pressure_fl + i] * BAR, cap = d->r[R_esc_pressure_cap_fl + i] * BAR;
+        if (p > cap) p = cap > 0.0 ? cap : 0.0;
         if (pe > p) p = pe;
     }
     return p;

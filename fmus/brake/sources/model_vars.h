@@ -3,12 +3,12 @@
 #define MODEL_VARS_H
 
 #define MODEL_IDENTIFIER_STR "brake"
-#define MODEL_GUID "{ac50e981-5c49-5c8f-bbaa-66b6fdb17bed}"
-#define N_REAL 51
+#define MODEL_GUID "{8c3bc724-2d39-53a6-89f9-446e2569fbf7}"
+#define N_REAL 55
 #define N_INTEGER 6
 #define N_BOOLEAN 2
-#define VR_INTEGER_BASE 51
-#define VR_BOOLEAN_BASE 57
+#define VR_INTEGER_BASE 55
+#define VR_BOOLEAN_BASE 61
 #define N_INTEGER_ALLOC (N_INTEGER > 0 ? N_INTEGER : 1)
 #define N_BOOLEAN_ALLOC (N_BOOLEAN > 0 ? N_BOOLEAN : 1)
 
@@ -26,53 +26,57 @@
 #define R_omega_rl 3 /* input [rad/s] */
 #define R_omega_rr 4 /* input [rad/s] */
 #define R_vx 5 /* input [m/s] */
-#define R_esc_pressure_fl 6 /* input [bar] */
-#define R_esc_pressure_fr 7 /* input [bar] */
-#define R_esc_pressure_rl 8 /* input [bar] */
-#define R_esc_pressure_rr 9 /* input [bar] */
-#define R_brake_torque_fl 10 /* output [N.m] */
-#define R_brake_torque_fr 11 /* output [N.m] */
-#define R_brake_torque_rl 12 /* output [N.m] */
-#define R_brake_torque_rr 13 /* output [N.m] */
-#define R_p_fl 14 /* output [bar] */
-#define R_p_fr 15 /* output [bar] */
-#define R_p_rl 16 /* output [bar] */
-#define R_p_rr 17 /* output [bar] */
-#define R_p_master 18 /* output [bar] */
-#define R_p_circuit_1 19 /* output [bar] */
-#define R_p_circuit_2 20 /* output [bar] */
-#define R_booster_force 21 /* output [N] */
-#define R_pedal_travel 22 /* output [m] */
-#define R_pedal_ratio 23 /* parameter */
-#define R_booster_ratio 24 /* parameter */
-#define R_booster_max_assist 25 /* parameter [N] */
-#define R_booster_threshold 26 /* parameter [N] */
-#define R_master_diameter 27 /* parameter [m] */
-#define R_piston_diameter_f 28 /* parameter [m] */
-#define R_piston_diameter_r 29 /* parameter [m] */
-#define R_pad_mu_f 30 /* parameter */
-#define R_pad_mu_r 31 /* parameter */
-#define R_r_eff_f 32 /* parameter [m] */
-#define R_r_eff_r 33 /* parameter [m] */
-#define R_pv_knee 34 /* parameter [bar] */
-#define R_pv_ratio 35 /* parameter */
-#define R_tau_apply 36 /* parameter [s] */
-#define R_tau_dump 37 /* parameter [s] */
-#define R_reapply_rate 38 /* parameter [bar/s] */
-#define R_free_travel 39 /* parameter [m] */
-#define R_caliper_volume_f 40 /* parameter [m3] */
-#define R_caliper_volume_r 41 /* parameter [m3] */
-#define R_caliper_compliance_f 42 /* parameter [m3/Pa] */
-#define R_caliper_compliance_r 43 /* parameter [m3/Pa] */
-#define R_wheel_radius 44 /* parameter [m] */
-#define R_abs_min_speed 45 /* parameter [m/s] */
-#define R_abs_slip_dump 46 /* parameter */
-#define R_abs_slip_apply 47 /* parameter */
-#define R_abs_decel_hold 48 /* parameter [m/s2] */
-#define R_abs_hold_time 49 /* parameter [s] */
-#define R_abs_accel_hold 50 /* parameter [m/s2] */
+#define R_esc_pressure_cap_fl 6 /* input [bar] */
+#define R_esc_pressure_cap_fr 7 /* input [bar] */
+#define R_esc_pressure_cap_rl 8 /* input [bar] */
+#define R_esc_pressure_cap_rr 9 /* input [bar] */
+#define R_esc_pressure_fl 10 /* input [bar] */
+#define R_esc_pressure_fr 11 /* input [bar] */
+#define R_esc_pressure_rl 12 /* input [bar] */
+#define R_esc_pressure_rr 13 /* input [bar] */
+#define R_brake_torque_fl 14 /* output [N.m] */
+#define R_brake_torque_fr 15 /* output [N.m] */
+#define R_brake_torque_rl 16 /* output [N.m] */
+#define R_brake_torque_rr 17 /* output [N.m] */
+#define R_p_fl 18 /* output [bar] */
+#define R_p_fr 19 /* output [bar] */
+#define R_p_rl 20 /* output [bar] */
+#define R_p_rr 21 /* output [bar] */
+#define R_p_master 22 /* output [bar] */
+#define R_p_circuit_1 23 /* output [bar] */
+#define R_p_circuit_2 24 /* output [bar] */
+#define R_booster_force 25 /* output [N] */
+#define R_pedal_travel 26 /* output [m] */
+#define R_pedal_ratio 27 /* parameter */
+#define R_booster_ratio 28 /* parameter */
+#define R_booster_max_assist 29 /* parameter [N] */
+#define R_booster_threshold 30 /* parameter [N] */
+#define R_master_diameter 31 /* parameter [m] */
+#define R_piston_diameter_f 32 /* parameter [m] */
+#define R_piston_diameter_r 33 /* parameter [m] */
+#define R_pad_mu_f 34 /* parameter */
+#define R_pad_mu_r 35 /* parameter */
+#define R_r_eff_f 36 /* parameter [m] */
+#define R_r_eff_r 37 /* parameter [m] */
+#define R_pv_knee 38 /* parameter [bar] */
+#define R_pv_ratio 39 /* parameter */
+#define R_tau_apply 40 /* parameter [s] */
+#define R_tau_dump 41 /* parameter [s] */
+#define R_reapply_rate 42 /* parameter [bar/s] */
+#define R_free_travel 43 /* parameter [m] */
+#define R_caliper_volume_f 44 /* parameter [m3] */
+#define R_caliper_volume_r 45 /* parameter [m3] */
+#define R_caliper_compliance_f 46 /* parameter [m3/Pa] */
+#define R_caliper_compliance_r 47 /* parameter [m3/Pa] */
+#define R_wheel_radius 48 /* parameter [m] */
+#define R_abs_min_speed 49 /* parameter [m/s] */
+#define R_abs_slip_dump 50 /* parameter */
+#define R_abs_slip_apply 51 /* parameter */
+#define R_abs_decel_hold 52 /* parameter [m/s2] */
+#define R_abs_hold_time 53 /* parameter [s] */
+#define R_abs_accel_hold 54 /* parameter [m/s2] */
 
-/* Integer variables: index into d.i[], value reference = index + 51 */
+/* Integer variables: index into d.i[], value reference = index + 55 */
 #define I_abs_state_fl 0 /* output */
 #define I_abs_state_fr 1 /* output */
 #define I_abs_state_rl 2 /* output */
@@ -80,42 +84,45 @@
 #define I_split 4 /* parameter */
 #define I_failed_circuit 5 /* parameter */
 
-/* Boolean variables: index into d.b[], value reference = index + 57 */
+/* Boolean variables: index into d.b[], value reference = index + 61 */
 #define B_abs_enabled 0 /* input */
 #define B_abs_active 1 /* output */
 
 static const double REAL_START[N_REAL] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    1000.0, 1000.0, 1000.0, 1000.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 0.0, 0.0, 3.6,
-    6.0, 4200.0, 40.0, 0.0238, 0.057, 0.04,
-    0.4, 0.38, 0.128, 0.125, 40.0, 0.5,
-    0.04, 0.015, 400.0, 0.003, 5e-07, 3e-07,
-    2.3e-13, 1.5e-13, 0.307, 2.0, 0.16, 0.06,
-    25.0, 0.06, 5.0,
+    0.0, 0.0, 0.0, 3.6, 6.0, 4200.0,
+    40.0, 0.0238, 0.057, 0.04, 0.4, 0.38,
+    0.128, 0.125, 40.0, 0.5, 0.04, 0.015,
+    400.0, 0.003, 5e-07, 3e-07, 2.3e-13, 1.5e-13,
+    0.307, 2.0, 0.16, 0.06, 25.0, 0.06,
+    5.0,
 };
 static const int REAL_KIND[N_REAL] = {
     2, 2, 2, 2, 2, 2,
-    2, 2, 2, 2, 3, 3,
+    2, 2, 2, 2, 2, 2,
+    2, 2, 3, 3, 3, 3,
     3, 3, 3, 3, 3, 3,
-    3, 3, 3, 3, 3, 0,
+    3, 3, 3, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
-    0, 0, 0,
+    0,
 };
 static const char *const REAL_NAME[N_REAL] = {
     "pedal_force", "omega_fl", "omega_fr", "omega_rl", "omega_rr", "vx",
-    "esc_pressure_fl", "esc_pressure_fr", "esc_pressure_rl", "esc_pressure_rr", "brake_torque_fl", "brake_torque_fr",
-    "brake_torque_rl", "brake_torque_rr", "p_fl", "p_fr", "p_rl", "p_rr",
-    "p_master", "p_circuit_1", "p_circuit_2", "booster_force", "pedal_travel", "pedal_ratio",
-    "booster_ratio", "booster_max_assist", "booster_threshold", "master_diameter", "piston_diameter_f", "piston_diameter_r",
-    "pad_mu_f", "pad_mu_r", "r_eff_f", "r_eff_r", "pv_knee", "pv_ratio",
-    "tau_apply", "tau_dump", "reapply_rate", "free_travel", "caliper_volume_f", "caliper_volume_r",
-    "caliper_compliance_f", "caliper_compliance_r", "wheel_radius", "abs_min_speed", "abs_slip_dump", "abs_slip_apply",
-    "abs_decel_hold", "abs_hold_time", "abs_accel_hold",
+    "esc_pressure_cap_fl", "esc_pressure_cap_fr", "esc_pressure_cap_rl", "esc_pressure_cap_rr", "esc_pressure_fl", "esc_pressure_fr",
+    "esc_pressure_rl", "esc_pressure_rr", "brake_torque_fl", "brake_torque_fr", "brake_torque_rl", "brake_torque_rr",
+    "p_fl", "p_fr", "p_rl", "p_rr", "p_master", "p_circuit_1",
+    "p_circuit_2", "booster_force", "pedal_travel", "pedal_ratio", "booster_ratio", "booster_max_assist",
+    "booster_threshold", "master_diameter", "piston_diameter_f", "piston_diameter_r", "pad_mu_f", "pad_mu_r",
+    "r_eff_f", "r_eff_r", "pv_knee", "pv_ratio", "tau_apply", "tau_dump",
+    "reapply_rate", "free_travel", "caliper_volume_f", "caliper_volume_r", "caliper_compliance_f", "caliper_compliance_r",
+    "wheel_radius", "abs_min_speed", "abs_slip_dump", "abs_slip_apply", "abs_decel_hold", "abs_hold_time",
+    "abs_accel_hold",
 };
 static const int INTEGER_START[N_INTEGER_ALLOC] = {
     0, 0, 0, 0, 0, 0,

@@ -21,6 +21,7 @@ static void write_outputs(ModelData *d) {
     ModelState *S = &d->s;
     int i;
     for (i = 0; i < 4; i++) d->r[R_pressure_request_fl + i] = S->p_req[i];
+    for (i = 0; i < 4; i++) d->r[R_pressure_cap_fl + i] = S->p_cap[i];
     R(torque_reduction) = S->reduction;
     R(yaw_rate_ref) = S->r_ref;
     R(yaw_rate_error) = S->e;
@@ -33,12 +34,16 @@ static void control(ModelData *d, double h) {
     const double v = R(vx), r = R(yaw_rate), L = R(wheelbase);
     double r_lim, e, de, db, excess, p;
     int i;
-    for (i = 0; i < 4; i++) S->p_req[i] = 0.0;
+    for (i = 0; i < 4; i++) {
+        S->p_req[i] = 0.0;
+        S->p_cap[i] = R(p_cap_open);
+    }
     S->esc_on = S->tcs_on = 0;
     if (!d->b[B_esc_enabled] || v < R(v_min)) {
         S->reduction = 0.0;
         S->tcs_int = 0.0;
         S->have_prev = 0;
+        S->brake_int = 0.0;
         S->r_ref = S->e = 0.0;
         return;
     }
@@ -47,13 +52,30 @@ static void control(ModelData *d, double h) {
     r_lim = R(mu_ref) * R(g) / v;
     S->r_ref = rt_clamp(S->r_ref, -r_lim, r_lim);
     e = r - S->r_ref;
+    if (R(p_master) <= R(p_brake_min)) S->brake_int = 0.0;
     de = S->have_prev ? (e - S->e_prev) / h : 0.0;
     S->e_prev = e;
     S->have_prev = 1;
     S->e = e;
     db = R(yaw_deadband) + R(yaw_deadband_ratio) * fabs(S->r_ref);
     excess = fabs(e) - db;
-    if (excess > 0.0) {
+    if (R(p_master) > R(p_brake_min)) {
+        /* the driver brakes (on split friction the wheels sit at their ABS limits, where
+         * more pressure does nothing): yaw-moment limitation instead, a PI on the yaw-rate
+         * error (its integral: the heading error) that takes pressure off the side whose
+         * braking turns the car (e > 0: the left side brakes harder than the right can
+         * match), front and rear */
+        double u, cap;
+        S->brake_int = rt_clamp(S->brake_int + h * e, -1.0, 1.0);
+        u = R(k_cap) * e + R(ki_cap) * S->brake_int;
+        cap = rt_clamp(R(p_master) * (1.0 - fabs(u)), 0.0, R(p_cap_open));
+        if (fabs(u) > 0.02) {
+            int left = u > 0.0;
+            S->p_cap[left ? FL : FR] = cap;
+            S->p_cap[left ? RL : RR] = cap;
+            S->esc_on = 1;
+        }
+    } else if (excess > 0.0) {
         /* e > 0: too much left (counter-clockwise) yaw -> brake a right wheel, and vice versa */
         int right = e > 0.0;
         int oversteer = fabs(r) > fabs(S->r_ref) && r * e > 0.0;
@@ -80,7 +102,7 @@ static void control(ModelData *d, double h) {
 int model_initialize(Instance *inst) {
     static const int positive[] = {R_wheelbase, R_g, R_wheel_radius};
     static const int nonneg[] = {R_understeer_gradient, R_mu_ref, R_yaw_deadband, R_yaw_deadband_ratio, R_kp_yaw,
-                                 R_kd_yaw, R_p_max, R_v_min, R_tcs_slip, R_kp_tcs, R_ki_tcs};
+                                 R_kd_yaw, R_p_max, R_p_brake_min, R_k_cap, R_ki_cap, R_p_cap_open, R_v_min, R_tcs_slip, R_kp_tcs, R_ki_tcs};
     ModelData *d = &inst->d;
     ModelState *S = &d->s;
     int bad = 0, k;
@@ -88,6 +110,7 @@ int model_initialize(Instance *inst) {
     for (k = 0; k < (int)(sizeof nonneg / sizeof nonneg[0]); k++) bad |= fmu_check_range(inst, nonneg[k], 0.0, 1e9);
     if (bad) return 1;
     memset(S, 0, sizeof *S);
+    for (k = 0; k < 4; k++) S->p_cap[k] = R(p_cap_open);
     write_outputs(d);
     return 0;
 }

@@ -7,8 +7,9 @@
 typedef struct {
     double e_prev;     /* last yaw-rate error (for its rate) */
     int have_prev;
-    double tcs_int;    /* integral of the traction-control reduction */
-    double p_req[4], reduction, r_ref, e;
+    double tcs_int;
+    double brake_int;  /* integral of the yaw-rate error while the driver brakes */    /* integral of the traction-control reduction */
+    double p_req[4], p_cap[4], reduction, r_ref, e;
     int esc_on, tcs_on;
 } ModelState;
 

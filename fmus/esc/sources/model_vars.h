@@ -3,12 +3,12 @@
 #define MODEL_VARS_H
 
 #define MODEL_IDENTIFIER_STR "esc"
-#define MODEL_GUID "{816b966a-18a4-5b74-89b4-509583f3597d}"
-#define N_REAL 29
+#define MODEL_GUID "{043c7a5c-022d-5dbc-b441-cd659992bfb9}"
+#define N_REAL 38
 #define N_INTEGER 0
 #define N_BOOLEAN 3
-#define VR_INTEGER_BASE 29
-#define VR_BOOLEAN_BASE 29
+#define VR_INTEGER_BASE 38
+#define VR_BOOLEAN_BASE 38
 #define N_INTEGER_ALLOC (N_INTEGER > 0 ? N_INTEGER : 1)
 #define N_BOOLEAN_ALLOC (N_BOOLEAN > 0 ? N_BOOLEAN : 1)
 
@@ -24,35 +24,44 @@
 #define R_ay 1 /* input [m/s2] */
 #define R_vx 2 /* input [m/s] */
 #define R_delta_mean 3 /* input [rad] */
-#define R_omega_fl 4 /* input [rad/s] */
-#define R_omega_fr 5 /* input [rad/s] */
-#define R_omega_rl 6 /* input [rad/s] */
-#define R_omega_rr 7 /* input [rad/s] */
-#define R_pressure_request_fl 8 /* output [bar] */
-#define R_pressure_request_fr 9 /* output [bar] */
-#define R_pressure_request_rl 10 /* output [bar] */
-#define R_pressure_request_rr 11 /* output [bar] */
-#define R_torque_reduction 12 /* output */
-#define R_yaw_rate_ref 13 /* output [rad/s] */
-#define R_yaw_rate_error 14 /* output [rad/s] */
-#define R_wheelbase 15 /* parameter [m] */
-#define R_understeer_gradient 16 /* parameter [rad.s2/m] */
-#define R_mu_ref 17 /* parameter */
-#define R_g 18 /* parameter [m/s2] */
-#define R_yaw_deadband 19 /* parameter [rad/s] */
-#define R_yaw_deadband_ratio 20 /* parameter */
-#define R_kp_yaw 21 /* parameter [bar.s/rad] */
-#define R_kd_yaw 22 /* parameter [bar.s2/rad] */
-#define R_p_max 23 /* parameter [bar] */
-#define R_v_min 24 /* parameter [m/s] */
-#define R_wheel_radius 25 /* parameter [m] */
-#define R_tcs_slip 26 /* parameter */
-#define R_kp_tcs 27 /* parameter */
-#define R_ki_tcs 28 /* parameter [1/s] */
+#define R_p_master 4 /* input [bar] */
+#define R_omega_fl 5 /* input [rad/s] */
+#define R_omega_fr 6 /* input [rad/s] */
+#define R_omega_rl 7 /* input [rad/s] */
+#define R_omega_rr 8 /* input [rad/s] */
+#define R_pressure_request_fl 9 /* output [bar] */
+#define R_pressure_request_fr 10 /* output [bar] */
+#define R_pressure_request_rl 11 /* output [bar] */
+#define R_pressure_request_rr 12 /* output [bar] */
+#define R_pressure_cap_fl 13 /* output [bar] */
+#define R_pressure_cap_fr 14 /* output [bar] */
+#define R_pressure_cap_rl 15 /* output [bar] */
+#define R_pressure_cap_rr 16 /* output [bar] */
+#define R_torque_reduction 17 /* output */
+#define R_yaw_rate_ref 18 /* output [rad/s] */
+#define R_yaw_rate_error 19 /* output [rad/s] */
+#define R_wheelbase 20 /* parameter [m] */
+#define R_understeer_gradient 21 /* parameter [rad.s2/m] */
+#define R_mu_ref 22 /* parameter */
+#define R_g 23 /* parameter [m/s2] */
+#define R_yaw_deadband 24 /* parameter [rad/s] */
+#define R_yaw_deadband_ratio 25 /* parameter */
+#define R_kp_yaw 26 /* parameter [bar.s/rad] */
+#define R_kd_yaw 27 /* parameter [bar.s2/rad] */
+#define R_p_max 28 /* parameter [bar] */
+#define R_p_brake_min 29 /* parameter [bar] */
+#define R_k_cap 30 /* parameter [s/rad] */
+#define R_ki_cap 31 /* parameter [1/rad] */
+#define R_p_cap_open 32 /* parameter [bar] */
+#define R_v_min 33 /* parameter [m/s] */
+#define R_wheel_radius 34 /* parameter [m] */
+#define R_tcs_slip 35 /* parameter */
+#define R_kp_tcs 36 /* parameter */
+#define R_ki_tcs 37 /* parameter [1/s] */
 
-/* Integer variables: index into d.i[], value reference = index + 29 */
+/* Integer variables: index into d.i[], value reference = index + 38 */
 
-/* Boolean variables: index into d.b[], value reference = index + 29 */
+/* Boolean variables: index into d.b[], value reference = index + 38 */
 #define B_esc_enabled 0 /* input */
 #define B_esc_active 1 /* output */
 #define B_tcs_active 2 /* output */
@@ -60,23 +69,29 @@
 static const double REAL_START[N_REAL] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 0.0, 2.76, 0.0054, 1.0,
-    9.81, 0.05, 0.1, 600.0, 15.0, 120.0,
-    5.0, 0.305, 0.08, 5.0, 20.0,
+    0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    0.0, 0.0, 2.76, 0.0054, 1.0, 9.81,
+    0.05, 0.1, 600.0, 15.0, 120.0, 5.0,
+    10.0, 60.0, 1000.0, 1.5, 0.305, 0.08,
+    5.0, 20.0,
 };
 static const int REAL_KIND[N_REAL] = {
     2, 2, 2, 2, 2, 2,
-    2, 2, 3, 3, 3, 3,
-    3, 3, 3, 0, 0, 0,
+    2, 2, 2, 3, 3, 3,
+    3, 3, 3, 3, 3, 3,
+    3, 3, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
-    0, 0, 0, 0, 0,
+    0, 0, 0, 0, 0, 0,
+    0, 0,
 };
 static const char *const REAL_NAME[N_REAL] = {
-    "yaw_rate", "ay", "vx", "delta_mean", "omega_fl", "omega_fr",
-    "omega_rl", "omega_rr", "pressure_request_fl", "pressure_request_fr", "pressure_request_rl", "pressure_request_rr",
-    "torque_reduction", "yaw_rate_ref", "yaw_rate_error", "wheelbase", "understeer_gradient", "mu_ref",
-    "g", "yaw_deadband", "yaw_deadband_ratio", "kp_yaw", "kd_yaw", "p_max",
-    "v_min", "wheel_radius", "tcs_slip", "kp_tcs", "ki_tcs",
+    "yaw_rate", "ay", "vx", "delta_mean", "p_master", "omega_fl",
+    "omega_fr", "omega_rl", "omega_rr", "pressure_request_fl", "pressure_request_fr", "pressure_request_rl",
+    "pressure_request_rr", "pressure_cap_fl", "pressure_cap_fr", "pressure_cap_rl", "pressure_cap_rr", "torque_reduction",
+    "yaw_rate_ref", "yaw_rate_error", "wheelbase", "understeer_gradient", "mu_ref", "g",
+    "yaw_deadband", "yaw_deadband_ratio", "kp_yaw", "kd_yaw", "p_max", "p_brake_min",
+    "k_cap", "ki_cap", "p_cap_open", "v_min", "wheel_radius", "tcs_slip",
+    "kp_tcs", "ki_tcs",
 };
 static const int INTEGER_START[N_INTEGER_ALLOC] = {
     0,
