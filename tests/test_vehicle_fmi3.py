@@ -33,7 +33,7 @@ from fmpy.fmi3 import FMU3Slave  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BUILD = ROOT / "build" / "fmus"
-NAMES = ("chassis", "powertrain", "brake", "steering", "driver")
+NAMES = ("chassis", "powertrain", "brake", "steering", "driver", "track", "esc")
 SSP2, SSP3 = ROOT / "ssp_configs" / "vehicle.ssp", ROOT / "ssp_configs" / "vehicle_fmi3.ssp"
 DLC = ROOT / "ssp_configs" / "scenarios" / "double_lane_change.json"
 SYSTEM_OUTPUTS = ("x", "y", "vx", "vy", "ax", "ay", "yaw_rate", "engine_speed", "gear")

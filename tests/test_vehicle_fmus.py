@@ -25,7 +25,7 @@ FMU_SRC = ROOT / "fmus"
 BUILD = ROOT / "build" / "fmus"
 SSP_DIR = ROOT / "ssp_configs" / "vehicle"
 TIR = SSP_DIR / "tyre_205_55R16.tir"
-NAMES = ("chassis", "powertrain", "brake", "steering", "driver")
+NAMES = ("chassis", "powertrain", "brake", "steering", "driver", "track", "esc")
 G = 9.81
 
 sys.path.insert(0, str(FMU_SRC / "common"))
@@ -911,7 +911,9 @@ def test_get_set_fmu_state_restores_the_same_trajectory(fmus, name):
     ("brake", "master_diameter", -0.02), ("brake", "pv_ratio", 1.5), ("brake", "split", 3),
     ("steering", "rack_mass", -15.0), ("steering", "mode", 2), ("steering", "torsion_bar_stiffness", 0.0),
     ("driver", "wheelbase", -2.7), ("driver", "path", 7),
-    ("chassis", "Izz", float("nan")), ("powertrain", "rev_limit", 900.0)])
+    ("chassis", "Izz", float("nan")), ("powertrain", "rev_limit", 900.0),
+    ("chassis", "road_x_05", 5.0), ("chassis", "compliance_steer_f", -1e-6), ("chassis", "road_z_left_00", 0.05),
+    ("track", "layout", 3), ("track", "vehicle_width", 0.0), ("esc", "kp_yaw", -1.0), ("esc", "wheelbase", 0.0)])
 def test_bad_parameters_are_logged_errors_not_crashes(fmus, name, param, value):
     need(fmus, name)
     from fmpy.fmi1 import FMICallException

@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SSP = ROOT / "ssp_configs" / "vehicle.ssp"
 SSP_DIR = ROOT / "ssp_configs" / "vehicle"
 SCENARIOS = ROOT / "ssp_configs" / "scenarios"
-NAMES = ("driver", "chassis", "steering", "brake", "powertrain")
+NAMES = ("driver", "chassis", "steering", "brake", "powertrain", "track", "esc")
 W = ("fl", "fr", "rl", "rr")
 # recorded in every run besides the system outputs
 EXTRA = tuple(f"chassis.{q}_{w}" for q in ("omega", "Fz", "kappa", "Fx") for w in W) + (
@@ -113,6 +113,7 @@ def run_scenario(ssp: Path, scenario: str | Path, *, params: dict | None = None,
     profiles = tuple((sig.name, tuple(pos), tuple(vals), hold) for sig, pos, vals, hold in sc.profiles(plan))
     if signals is None:
         signals = [s.name for s in plan.signals if s.causality == "system_output"] + list(EXTRA)
+        signals += [e.signal for e in sc.expect if e.signal not in signals]
     rec = Recorder(signals, every)
     observers = [rec]
     if sc.expect:
@@ -277,9 +278,11 @@ def test_vehicle_plan_wires_every_fmu_input(vehicle):
     plan = load_plan(str(vehicle), require_stop=False)
     assert plan.base_step == 0.001 and plan.start_time == 0.0 and plan.stop_time == 10.0
     assert {c.name: c.rate for c in plan.components} == {"driver": 1, "chassis": 1, "steering": 1, "brake": 2,
-                                                         "powertrain": 2}
+                                                         "powertrain": 2, "track": 1, "esc": 10}
     assert [s.name for s in plan.root_inputs] == ["throttle", "brake_pedal_force", "steering_wheel_angle",
-                                                  "gear_selector", "abs_enabled", "road_friction"]
+                                                  "gear_selector", "abs_enabled", "road_friction", "esc_enabled",
+                                                  "road_friction_fl", "road_friction_fr", "road_friction_rl",
+                                                  "road_friction_rr"]
     fed = {}
     for comp in plan.components:
         for t in comp.transfers:

@@ -478,11 +478,11 @@
     </ScalarVariable>
     <!-- 112 -->
     <ScalarVariable name="roll_steer_f" valueReference="111" causality="parameter" variability="fixed" description="front roll steer: road-wheel angle per roll angle, towards understeer (wheels steer out of the turn)">
-      <Real start="0.1"/>
+      <Real start="0.04"/>
     </ScalarVariable>
     <!-- 113 -->
     <ScalarVariable name="roll_steer_r" valueReference="112" causality="parameter" variability="fixed" description="rear roll steer: road-wheel angle per roll angle, towards understeer (wheels steer into the turn)">
-      <Real start="0.04"/>
+      <Real start="0.02"/>
     </ScalarVariable>
     <!-- 114 -->
     <ScalarVariable name="roll_camber_f" valueReference="113" causality="parameter" variability="fixed" description="front roll camber: wheel inclination (ISO, positive top to the right) per body roll angle (1: the wheel leans with the body)">
@@ -493,12 +493,12 @@
       <Real start="0.65"/>
     </ScalarVariable>
     <!-- 116 -->
-    <ScalarVariable name="compliance_steer_f" valueReference="115" causality="parameter" variability="fixed" description="front lateral-force compliance steer: road-wheel angle per newton of the wheel's lateral force, towards understeer (0.25 deg/kN)">
-      <Real start="4.363e-06" unit="rad/N" min="0.0"/>
+    <ScalarVariable name="compliance_steer_f" valueReference="115" causality="parameter" variability="fixed" description="front lateral-force compliance steer: road-wheel angle per newton of the wheel's lateral force, towards understeer (0.35 deg/kN)">
+      <Real start="6.109e-06" unit="rad/N" min="0.0"/>
     </ScalarVariable>
     <!-- 117 -->
-    <ScalarVariable name="compliance_steer_r" valueReference="116" causality="parameter" variability="fixed" description="rear lateral-force compliance steer: road-wheel angle per newton of the wheel's lateral force, towards understeer (0.10 deg/kN)">
-      <Real start="1.745e-06" unit="rad/N" min="0.0"/>
+    <ScalarVariable name="compliance_steer_r" valueReference="116" causality="parameter" variability="fixed" description="rear lateral-force compliance steer: road-wheel angle per newton of the wheel's lateral force, towards understeer (0.15 deg/kN)">
+      <Real start="2.618e-06" unit="rad/N" min="0.0"/>
     </ScalarVariable>
     <!-- 118 -->
     <ScalarVariable name="kingpin_compliance" valueReference="117" causality="parameter" variability="fixed" description="front steer angle per N.m of moment about the kingpin, rack held (tie rods, rack mounts, bushes: 0.35 deg/100 N.m)">

@@ -573,11 +573,18 @@ int model_initialize(Instance *inst) {
     S->theta = R(pitch0);
     for (i = 0; i < 4; i++) {
         /* the static equilibrium is the flat-road one: the profile must be level at the start */
+        static const char *names[4] = {"fl", "fr", "rl", "rr"};
         double zr = road_height(d, S, i);
         if (fabs(zr) > 1e-4) {
+            const double *xs = &d->r[R_road_x_00];
+            double xg = S->X + S->xw[i] * cos(S->psi) - S->yw[i] * sin(S->psi);
+            int k = 0;
+            const char *side = S->yw[i] > 0.0 ? "left" : "right";
+            while (k < ROAD_POINTS - 2 && xg > xs[k + 1]) k++;
             fmu_log(inst, fmi2Error, "logStatusError",
-                    "road profile: height %g m under wheel %d at the start position; make the profile 0 there",
-                    zr, i);
+                    "road_z_%s_%02d/road_z_%s_%02d: the road is %g m high under wheel %s at its start X = %g m; "
+                    "the static equilibrium is the level one: make the profile 0 there",
+                    side, k, side, k + 1, zr, names[i], xg);
             return 1;
         }
     }

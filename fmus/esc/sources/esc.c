@@ -4,6 +4,9 @@
  * wheel on the outside of the yaw when the car yaws more than the reference (oversteer),
  * the rear wheel on the inside when it yaws less (understeer). Traction control: PI on
  * the larger drive slip of the rear (driven) wheels, as a reduction of the throttle.
+ * While the driver brakes, once the yaw error has left the deadband (latched until the
+ * pedal is released, so a straight stop is never touched), the yaw control limits the
+ * pressure of one side instead (yaw-moment limitation).
  * See README.md. */
 #include <math.h>
 #include <string.h>
@@ -44,22 +47,26 @@ static void control(ModelData *d, double h) {
         S->tcs_int = 0.0;
         S->have_prev = 0;
         S->brake_int = 0.0;
+        S->brake_latch = 0;
         S->r_ref = S->e = 0.0;
         return;
     }
     /* yaw control */
-    S->r_ref = v * R(delta_mean) / (L + R(understeer_gradient) * v * v);
     r_lim = R(mu_ref) * R(g) / v;
-    S->r_ref = rt_clamp(S->r_ref, -r_lim, r_lim);
+    S->r_ref = rt_lag(S->have_prev ? S->r_ref : 0.0,
+                      rt_clamp(v * R(delta_mean) / (L + R(understeer_gradient) * v * v), -r_lim, r_lim), R(ref_lag), h);
     e = r - S->r_ref;
-    if (R(p_master) <= R(p_brake_min)) S->brake_int = 0.0;
+    if (!S->brake_latch) S->brake_int = 0.0;
     de = S->have_prev ? (e - S->e_prev) / h : 0.0;
     S->e_prev = e;
     S->have_prev = 1;
     S->e = e;
     db = R(yaw_deadband) + R(yaw_deadband_ratio) * fabs(S->r_ref);
+    if (!(fabs(r) > fabs(S->r_ref) && r * e > 0.0)) db *= R(understeer_deadband_factor);
     excess = fabs(e) - db;
-    if (R(p_master) > R(p_brake_min)) {
+    if (R(p_master) <= R(p_brake_min)) S->brake_latch = 0;
+    else if (excess > 0.0) S->brake_latch = 1;
+    if (S->brake_latch) {
         /* the driver brakes (on split friction the wheels sit at their ABS limits, where
          * more pressure does nothing): yaw-moment limitation instead, a PI on the yaw-rate
          * error (its integral: the heading error) that takes pressure off the side whose
@@ -101,13 +108,14 @@ static void control(ModelData *d, double h) {
 
 int model_initialize(Instance *inst) {
     static const int positive[] = {R_wheelbase, R_g, R_wheel_radius};
-    static const int nonneg[] = {R_understeer_gradient, R_mu_ref, R_yaw_deadband, R_yaw_deadband_ratio, R_kp_yaw,
+    static const int nonneg[] = {R_understeer_gradient, R_ref_lag, R_mu_ref, R_yaw_deadband, R_yaw_deadband_ratio, R_kp_yaw,
                                  R_kd_yaw, R_p_max, R_p_brake_min, R_k_cap, R_ki_cap, R_p_cap_open, R_v_min, R_tcs_slip, R_kp_tcs, R_ki_tcs};
     ModelData *d = &inst->d;
     ModelState *S = &d->s;
     int bad = 0, k;
     for (k = 0; k < (int)(sizeof positive / sizeof positive[0]); k++) bad |= fmu_check_positive(inst, positive[k]);
     for (k = 0; k < (int)(sizeof nonneg / sizeof nonneg[0]); k++) bad |= fmu_check_range(inst, nonneg[k], 0.0, 1e9);
+    bad |= fmu_check_range(inst, R_understeer_deadband_factor, 1.0, 100.0);
     if (bad) return 1;
     memset(S, 0, sizeof *S);
     for (k = 0; k < 4; k++) S->p_cap[k] = R(p_cap_open);

@@ -8,7 +8,8 @@ typedef struct {
     double e_prev;     /* last yaw-rate error (for its rate) */
     int have_prev;
     double tcs_int;
-    double brake_int;  /* integral of the yaw-rate error while the driver brakes */    /* integral of the traction-control reduction */
+    double brake_int;
+    int brake_latch;   /* the yaw error left the deadband during this brake application */  /* integral of the yaw-rate error while the driver brakes */    /* integral of the traction-control reduction */
     double p_req[4], p_cap[4], reduction, r_ref, e;
     int esc_on, tcs_on;
 } ModelState;

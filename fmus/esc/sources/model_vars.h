@@ -3,12 +3,12 @@
 #define MODEL_VARS_H
 
 #define MODEL_IDENTIFIER_STR "esc"
-#define MODEL_GUID "{043c7a5c-022d-5dbc-b441-cd659992bfb9}"
-#define N_REAL 38
+#define MODEL_GUID "{a7766f32-d67b-5746-acc8-fe7fb555cbf5}"
+#define N_REAL 40
 #define N_INTEGER 0
 #define N_BOOLEAN 3
-#define VR_INTEGER_BASE 38
-#define VR_BOOLEAN_BASE 38
+#define VR_INTEGER_BASE 40
+#define VR_BOOLEAN_BASE 40
 #define N_INTEGER_ALLOC (N_INTEGER > 0 ? N_INTEGER : 1)
 #define N_BOOLEAN_ALLOC (N_BOOLEAN > 0 ? N_BOOLEAN : 1)
 
@@ -42,26 +42,28 @@
 #define R_yaw_rate_error 19 /* output [rad/s] */
 #define R_wheelbase 20 /* parameter [m] */
 #define R_understeer_gradient 21 /* parameter [rad.s2/m] */
-#define R_mu_ref 22 /* parameter */
-#define R_g 23 /* parameter [m/s2] */
-#define R_yaw_deadband 24 /* parameter [rad/s] */
-#define R_yaw_deadband_ratio 25 /* parameter */
-#define R_kp_yaw 26 /* parameter [bar.s/rad] */
-#define R_kd_yaw 27 /* parameter [bar.s2/rad] */
-#define R_p_max 28 /* parameter [bar] */
-#define R_p_brake_min 29 /* parameter [bar] */
-#define R_k_cap 30 /* parameter [s/rad] */
-#define R_ki_cap 31 /* parameter [1/rad] */
-#define R_p_cap_open 32 /* parameter [bar] */
-#define R_v_min 33 /* parameter [m/s] */
-#define R_wheel_radius 34 /* parameter [m] */
-#define R_tcs_slip 35 /* parameter */
-#define R_kp_tcs 36 /* parameter */
-#define R_ki_tcs 37 /* parameter [1/s] */
+#define R_ref_lag 22 /* parameter [s] */
+#define R_understeer_deadband_factor 23 /* parameter */
+#define R_mu_ref 24 /* parameter */
+#define R_g 25 /* parameter [m/s2] */
+#define R_yaw_deadband 26 /* parameter [rad/s] */
+#define R_yaw_deadband_ratio 27 /* parameter */
+#define R_kp_yaw 28 /* parameter [bar.s/rad] */
+#define R_kd_yaw 29 /* parameter [bar.s2/rad] */
+#define R_p_max 30 /* parameter [bar] */
+#define R_p_brake_min 31 /* parameter [bar] */
+#define R_k_cap 32 /* parameter [s/rad] */
+#define R_ki_cap 33 /* parameter [1/rad] */
+#define R_p_cap_open 34 /* parameter [bar] */
+#define R_v_min 35 /* parameter [m/s] */
+#define R_wheel_radius 36 /* parameter [m] */
+#define R_tcs_slip 37 /* parameter */
+#define R_kp_tcs 38 /* parameter */
+#define R_ki_tcs 39 /* parameter [1/s] */
 
-/* Integer variables: index into d.i[], value reference = index + 38 */
+/* Integer variables: index into d.i[], value reference = index + 40 */
 
-/* Boolean variables: index into d.b[], value reference = index + 38 */
+/* Boolean variables: index into d.b[], value reference = index + 40 */
 #define B_esc_enabled 0 /* input */
 #define B_esc_active 1 /* output */
 #define B_tcs_active 2 /* output */
@@ -70,10 +72,10 @@ static const double REAL_START[N_REAL] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
-    0.0, 0.0, 2.76, 0.0054, 1.0, 9.81,
-    0.05, 0.1, 600.0, 15.0, 120.0, 5.0,
-    10.0, 60.0, 1000.0, 1.5, 0.305, 0.08,
-    5.0, 20.0,
+    0.0, 0.0, 2.76, 0.0054, 0.15, 2.0,
+    1.0, 9.81, 0.05, 0.1, 600.0, 15.0,
+    120.0, 5.0, 20.0, 60.0, 1000.0, 1.5,
+    0.305, 0.08, 5.0, 20.0,
 };
 static const int REAL_KIND[N_REAL] = {
     2, 2, 2, 2, 2, 2,
@@ -82,16 +84,16 @@ static const int REAL_KIND[N_REAL] = {
     3, 3, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
-    0, 0,
+    0, 0, 0, 0,
 };
 static const char *const REAL_NAME[N_REAL] = {
     "yaw_rate", "ay", "vx", "delta_mean", "p_master", "omega_fl",
     "omega_fr", "omega_rl", "omega_rr", "pressure_request_fl", "pressure_request_fr", "pressure_request_rl",
     "pressure_request_rr", "pressure_cap_fl", "pressure_cap_fr", "pressure_cap_rl", "pressure_cap_rr", "torque_reduction",
-    "yaw_rate_ref", "yaw_rate_error", "wheelbase", "understeer_gradient", "mu_ref", "g",
-    "yaw_deadband", "yaw_deadband_ratio", "kp_yaw", "kd_yaw", "p_max", "p_brake_min",
-    "k_cap", "ki_cap", "p_cap_open", "v_min", "wheel_radius", "tcs_slip",
-    "kp_tcs", "ki_tcs",
+    "yaw_rate_ref", "yaw_rate_error", "wheelbase", "understeer_gradient", "ref_lag", "understeer_deadband_factor",
+    "mu_ref", "g", "yaw_deadband", "yaw_deadband_ratio", "kp_yaw", "kd_yaw",
+    "p_max", "p_brake_min", "k_cap", "ki_cap", "p_cap_open", "v_min",
+    "wheel_radius", "tcs_slip", "kp_tcs", "ki_tcs",
 };
 static const int INTEGER_START[N_INTEGER_ALLOC] = {
     0,
