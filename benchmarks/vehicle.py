@@ -10,8 +10,8 @@ factor of the whole vehicle.
       a histogram bin's upper edge)
   (3) the whole vehicle: simulated time / wall time of run_plan, in a single process
       (RunOptions(workers=0, rtdb=False)) and with 1 worker process (the CLI's default),
-      median over repeated runs of a closed-loop manoeuvre (the double lane change: all five
-      FMUs active); "stepping" is RunResult.wall_seconds, "end to end" adds loading,
+      median over repeated runs of a closed-loop manoeuvre (the double lane change on a road
+      height profile: all seven FMUs active, the ESC at rate 10); "stepping" is RunResult.wall_seconds, "end to end" adds loading,
       instantiation and (with a worker) the process start; then every scenario once
 
 The target for (3) in a single process is at least 20x real time.
@@ -53,7 +53,16 @@ CASES = {
                {"x": 40.0, "y": 1.0, "vx": 20.0}),
     "brake": (2, {}, {"pedal_force": 300.0, "vx": 20.0, **{f"omega_{w}": 60.0 for w in WHEELS}}),
     "powertrain": (2, {"v0": 18.0}, {"throttle": 0.5, "omega_rl": 60.0, "omega_rr": 60.0}),
+    "track": (1, {}, {"corner_x_fl": 40.0, "corner_y_fl": 1.0, "corner_x_fr": 40.0, "corner_y_fr": -0.8,
+                      "corner_x_rl": 35.4, "corner_y_rl": 1.0, "corner_x_rr": 35.4, "corner_y_rr": -0.8}),
+    "esc": (10, {}, {"yaw_rate": 0.4, "ay": 6.0, "vx": 20.0, "delta_mean": 0.02,
+                     **{f"omega_{w}": 66.0 for w in WHEELS}}),
 }
+# a road height profile under the lane change (both wheel tracks, +-8 mm, breakpoints every
+# 10 m from X = 20 m): the vertical dynamics and the profile lookup are in every run measured
+_BUMPS = (0.008, -0.004, 0.0, -0.008, 0.006)
+ROAD = {f"chassis.road_z_{side}_{k:02d}": _BUMPS[(k + (0 if side == "left" else 2)) % 5]
+        for side in ("left", "right") for k in range(2, 24)}
 
 
 class _Fmu:
@@ -134,11 +143,14 @@ def fmu_alone(name: str, steps: int, repeats: int) -> tuple[float, float]:
     return statistics.median(per) * 1e6, min(per) * 1e6
 
 
-def vehicle_run(scenario: str, workers: int):
-    """(simulated s, stepping wall s, end-to-end wall s, stats) of one run of a scenario."""
+def vehicle_run(scenario: str, workers: int, road: bool = False):
+    """(simulated s, stepping wall s, end-to-end wall s, stats) of one run of a scenario
+    (road: on the ROAD height profile, with the ESC switched on)."""
     t_start = time.perf_counter()
     sc = load_scenario(str(SCENARIOS / f"{scenario}.json"))
-    params = {**sc.initial_inputs(), **dict(sc.initial)}
+    params = {**sc.initial_inputs(), **dict(sc.initial), **(ROAD if road else {})}
+    if road:
+        params["esc_enabled"] = True  # the ESC computing (and braking where it must) every 10 ms
     plan = load_plan(str(SSP), stop_time=sc.stop_time, params=params)
     profiles = tuple((s.name, tuple(p), tuple(v), hold) for s, p, v, hold in sc.profiles(plan))
     options = RunOptions(stop_time=sc.stop_time, params=params, profiles=profiles, workers=workers,
@@ -162,11 +174,11 @@ def main() -> None:
     single, worker = [], []
     stats = None
     for _ in range(runs):
-        sim, wall, total, st = vehicle_run(scenario, 0)
+        sim, wall, total, st = vehicle_run(scenario, 0, road=True)
         single.append((sim / wall, sim / total))
         stats = st if stats is None else stats
     for _ in range(max(1, runs // 2) if args.quick else runs):
-        sim, wall, total, st = vehicle_run(scenario, 1)
+        sim, wall, total, st = vehicle_run(scenario, 1, road=True)
         worker.append((sim / wall, sim / total))
 
     print(f"one doStep of each FMU [us]: alone = driven by ctypes (median of {repeats} blocks of {steps} steps, "
@@ -186,7 +198,7 @@ def main() -> None:
     print(f"sum of the FMUs' medians per 1 ms tick: {per_tick:.2f} us; whole tick (loop, transfers, profiles): "
           f"{tick['median']:.2f} us")
     print()
-    print(f"whole vehicle, '{scenario}' ({sim:g} s simulated), real-time factor = simulated time / wall time, "
+    print(f"whole vehicle (7 FMUs, the ESC at 10 ms), '{scenario}' on a road height profile ({sim:g} s simulated), real-time factor = simulated time / wall time, "
           f"median of {len(single)} / {len(worker)} runs")
     print(f"{'layout':<34} {'stepping':>10} {'end to end':>11}")
     rtf = statistics.median(x for x, _ in single)

@@ -67,8 +67,8 @@ def test_sine_with_dwell_scenarios_are_the_standards_profile():
     pts = np.array(sc["inputs"]["steering_wheel_angle"], float)
     a = math.radians(SWD.AMPLITUDE_DEG)
     assert SWD.AMPLITUDE_DEG == pytest.approx(6.5 * SWD.DELTA_03G_DEG, abs=0.05) and SWD.AMPLITUDE_DEG <= 270
-    assert pts[:, 1].max() == pytest.approx(a, rel=1e-3) and pts[:, 1].min() == pytest.approx(-a, rel=1e-9)
-    dwell = pts[np.isclose(pts[:, 1], -a), 0]
+    assert pts[:, 1].max() == pytest.approx(a, rel=1e-3) and pts[:, 1].min() == pytest.approx(-a, abs=1e-6)
+    dwell = pts[np.isclose(pts[:, 1], -a, rtol=0, atol=1e-6), 0]
     assert dwell.max() - dwell.min() == pytest.approx(0.5, abs=1e-9)
     assert dwell.min() - SWD.BOS == pytest.approx(0.75 / 0.7, abs=1e-4)
     assert pts[-1, 0] == pytest.approx(SWD.BOS + 1 / 0.7 + 0.5, abs=1e-4) and pts[-1, 1] == 0.0
@@ -83,15 +83,18 @@ def test_slowly_increasing_steer_gives_the_amplitude_of_the_scenarios(tmp_path):
     """FMVSS 126 S7.6: at 80 km/h the hand wheel turns at 13.5 deg/s; delta_0.3g is the
     hand-wheel angle at 0.3 g from a linear fit of ay over the angle (0.1-0.375 g). It must be
     the one the sine-with-dwell scenarios are scaled from (to 2 %, the fit's spread), and
-    agree with the steady-state bicycle relation delta_sw = i_s*(L/v^2 + K)*ay with the
-    car's ISO 4138 K (tests/test_vehicle_system.py) within 10 % (the torsion-bar twist and the
-    EPS add hand-wheel angle; the speed falls a little while steering)."""
+    agree with the steady-state bicycle relation at the hand wheel,
+    delta_sw = i_s*(L/v^2 + K)*ay + T_sw/k_torsion_bar (the ESC's reference K, the car's ISO
+    4138 value to 4 %, and the torsion-bar twist under the recorded steering torque), plus
+    the ramp's lag: ay follows the hand wheel with the car's yaw/lateral response time
+    (below 0.25 s, examples/test_step_steer.py), so at 13.5 deg/s the angle read at 0.3 g is
+    up to 13.5 * 0.25 = 3.4 deg larger; K's 4 % on both sides."""
     sc = {"description": "FMVSS 126 slowly increasing steer", "stop_time": 14.0,
           "initial": {"chassis.vx0": 22.22, "powertrain.v0": 22.22, "driver.speed_mode": 1,
                       "driver.target_speed0": 22.22},
           "inputs": {"steering_wheel_angle": [[0.0, 0.0], [1.0, 0.0], [14.0, math.radians(13.5 * 13.0)]],
                      "esc_enabled": [[0.0, False]]}}
-    run = run_scenario(_vehicle_ssp(), write(tmp_path, sc), signals=["ay", "steering_wheel_angle_applied", "vx"])
+    run = run_scenario(_vehicle_ssp(), write(tmp_path, sc), signals=["ay", "steering_wheel_angle_applied", "vx", "steering_torque"])
     ay, sw = run["ay"], run["steering_wheel_angle_applied"]
     g = run.params("chassis")["g"]
     sel = (ay >= 0.1 * g) & (ay <= 0.375 * g)
@@ -102,8 +105,10 @@ def test_slowly_increasing_steer_gives_the_amplitude_of_the_scenarios(tmp_path):
     p, sp, esc = run.params("chassis"), run.params("steering"), run.params("esc")
     L, v = p["lf"] + p["lr"], float(run["vx"][sel].mean())
     ratio = sp["steering_arm"] / sp["pinion_radius"]
-    bicycle = math.degrees(ratio * (L / v ** 2 + esc["understeer_gradient"]) * 0.3 * g)
-    assert d03 == pytest.approx(bicycle, rel=0.10), (d03, bicycle)
+    t_sw = np.polyval(np.polyfit(ay[sel], run["steering_torque"][sel], 1), 0.3 * g)
+    bicycle = math.degrees(ratio * (L / v ** 2 + esc["understeer_gradient"]) * 0.3 * g
+                           + t_sw / sp["torsion_bar_stiffness"])
+    assert 0.96 * bicycle <= d03 <= 1.04 * bicycle + 13.5 * 0.25, (d03, bicycle)
 
 
 def _vehicle_ssp():
@@ -178,9 +183,9 @@ def test_mu_split_stop_stays_straight_with_esc_and_turns_without(ssp, tmp_path):
 
 def test_friction_is_per_wheel(ssp, tmp_path):
     """road_friction_<wheel> scales that wheel's tyre friction only: braking without ABS
-    locks every wheel, and then each tyre's longitudinal force is its sliding friction,
-    mu_wheel * mu_slide(Fz) * Fz: the force ratio of the left wheels (0.3) to the right
-    ones (1.0) is 0.3 times the ratio of their (load-dependent) sliding coefficients."""
+    locks every wheel, and then each tyre's longitudinal force is its sliding force
+    Fx0(Fz, kappa = -1, mu_wheel): the force ratio of a left wheel (0.3) to the right one
+    (1.0) is that of their sliding forces at their own loads."""
     from tests.test_vehicle_system import mu_slide_x
 
     sc = json.loads((SCENARIOS / "braking_mu_split_abs.json").read_text())
@@ -195,7 +200,8 @@ def test_friction_is_per_wheel(ssp, tmp_path):
     for left, right in (("fl", "fr"), ("rl", "rr")):
         assert np.all(run[f"chassis.kappa_{left}"][late] < -0.9)  # locked
         fz_l, fz_r = run[f"chassis.Fz_{left}"][late], run[f"chassis.Fz_{right}"][late]
-        expect = 0.3 * np.array([mu_slide_x(p, a, 1.0) * a for a in fz_l]) / np.array(
+        # (on 0.3 the Magic Formula's curve is also steeper, B = K/(C*D): mu_slide_x(fz, 0.3))
+        expect = np.array([mu_slide_x(p, a, 0.3) * a for a in fz_l]) / np.array(
             [mu_slide_x(p, b, 1.0) * b for b in fz_r])
         got = run[f"chassis.Fx_{left}"][late] / run[f"chassis.Fx_{right}"][late]
         np.testing.assert_allclose(got, expect, rtol=0.02)  # transient slip and kappa != -1 exactly

@@ -165,11 +165,21 @@ def _stimulus(name: str, k: int) -> dict:
     if name == "steering":
         return {"steering_wheel_angle": 0.5 * math.sin(0.02 * k), "vx": 15.0,
                 "rack_force": 1000.0 * math.sin(0.02 * k)}
+    if name == "track":  # a car driving through the entry gate and drifting out of it
+        x, y = 5.0 + 0.05 * k, 0.002 * k
+        return {"corner_x_fl": x + 4.6, "corner_y_fl": y + 0.89, "corner_x_fr": x + 4.6, "corner_y_fr": y - 0.89,
+                "corner_x_rl": x, "corner_y_rl": y + 0.89, "corner_x_rr": x, "corner_y_rr": y - 0.89}
+    if name == "esc":  # oversteer, then braking, then wheel spin
+        return {"esc_enabled": True, "vx": 20.0, "yaw_rate": 0.5 * math.sin(0.02 * k), "ay": 3.0,
+                "delta_mean": 0.01, "p_master": 30.0 if 200 < k < 300 else 0.0,
+                **{f"omega_{w}": 20.0 / 0.305 * (1.2 if (w[0] == "r" and k > 300) else 1.0)
+                   for w in ("fl", "fr", "rl", "rr")}}
     return {"throttle_in": 0.3, "brake_in": 50.0 if k > 300 else 0.0, "steering_in": 0.1 * math.sin(0.01 * k),
             "x": 0.02 * k, "vx": 20.0}
 
 
-PARAMS = {"chassis": {"vx0": 20.0}, "powertrain": {"v0": 10.0}, "brake": {}, "steering": {}, "driver": {}}
+PARAMS = {"chassis": {"vx0": 20.0}, "powertrain": {"v0": 10.0}, "brake": {}, "steering": {}, "driver": {},
+          "track": {}, "esc": {}}
 
 
 class _Pair:

@@ -15,7 +15,7 @@ WHEELS = ("fl", "fr", "rl", "rr")
 
 def variables():
     v = [
-        INB("esc_enabled", True, "ESC (stability and traction control) switched on"),
+        INB("esc_enabled", False, "ESC (stability and traction control) switched on (off by default: the passive car; the ESC scenarios switch it on)"),
         IN("yaw_rate", 0.0, "rad/s", "yaw-rate sensor (from the chassis)"),
         IN("ay", 0.0, "m/s2", "lateral acceleration sensor (from the chassis)"),
         IN("vx", 0.0, "m/s", "vehicle speed (from the chassis; the ECU's reference speed)"),
@@ -46,8 +46,9 @@ def variables():
         P("kd_yaw", 15.0, "bar.s2/rad", "brake pressure per rad/s^2 of the yaw-rate error's rate", min=0.0),
         P("p_max", 120.0, "bar", "largest pressure the pump builds at a wheel", min=0.0),
         P("p_brake_min", 5.0, "bar", "master pressure above which the driver counts as braking (the ECU then limits pressure instead of building it)", min=0.0),
-        P("k_cap", 20.0, "s/rad", "yaw-moment limitation while braking: fraction of the master pressure taken off one side per rad/s of yaw-rate error", min=0.0),
-        P("ki_cap", 60.0, "1/rad", "the same per rad of integrated yaw-rate error (heading error)", min=0.0),
+        P("brake_deadband_factor", 2.0, None, "while braking, the yaw-moment limitation starts when the yaw-rate error exceeds this many deadbands", min=0.0),
+        P("k_cap", 25.0, "s/rad", "yaw-moment limitation while braking: fraction of the master pressure taken off one side per rad/s of yaw-rate error", min=0.0),
+        P("ki_cap", 120.0, "1/rad", "the same per rad of integrated yaw-rate error (heading error)", min=0.0),
         P("p_cap_open", 1000.0, "bar", "pressure cap that limits nothing", min=0.0),
         P("v_min", 1.5, "m/s", "speed below which the ECU does nothing", min=0.0),
         P("wheel_radius", 0.305, "m", "rolling radius the ECU converts wheel speeds with", min=0.0),

@@ -5,7 +5,7 @@ FMVSS 126 S7.9: at 80 km/h, coasting in high gear, the hand wheel follows a 0.7 
 for three quarters of a cycle, dwells 500 ms at its second peak, then completes the cycle;
 amplitude A = 6.5 * delta_0.3g (the hand-wheel angle giving 0.3 g in the slowly increasing
 steer test, S7.6, at 80 km/h), at most 270 deg. delta_0.3g of the bundled car is measured
-by tests/test_vehicle_esc.py (30.6 deg); the profile is sampled every 10 ms and
+by tests/test_vehicle_esc.py (31.1 deg); the profile is sampled every 10 ms and
 interpolated linearly between the points (the engine's profiles).
 
     python ssp_configs/scenarios/sine_with_dwell.py          # write the files
@@ -22,7 +22,7 @@ HERE = Path(__file__).resolve().parent
 FREQ = 0.7  # Hz
 DWELL = 0.5  # s
 BOS = 1.0  # begin of steer [s]
-DELTA_03G_DEG = 30.6  # hand-wheel angle at 0.3 g, slowly increasing steer at 80 km/h
+DELTA_03G_DEG = 31.1  # hand-wheel angle at 0.3 g, slowly increasing steer at 80 km/h
 AMPLITUDE_DEG = round(min(6.5 * DELTA_03G_DEG, 270.0), 1)
 COS = BOS + 0.75 / FREQ + DWELL + 0.25 / FREQ  # completion of steer
 

@@ -65,7 +65,7 @@ static void control(ModelData *d, double h) {
     if (!(fabs(r) > fabs(S->r_ref) && r * e > 0.0)) db *= R(understeer_deadband_factor);
     excess = fabs(e) - db;
     if (R(p_master) <= R(p_brake_min)) S->brake_latch = 0;
-    else if (excess > 0.0) S->brake_latch = 1;
+    else if (fabs(e) > R(brake_deadband_factor) * db) S->brake_latch = 1;
     if (S->brake_latch) {
         /* the driver brakes (on split friction the wheels sit at their ABS limits, where
          * more pressure does nothing): yaw-moment limitation instead, a PI on the yaw-rate
@@ -108,7 +108,7 @@ static void control(ModelData *d, double h) {
 
 int model_initialize(Instance *inst) {
     static const int positive[] = {R_wheelbase, R_g, R_wheel_radius};
-    static const int nonneg[] = {R_understeer_gradient, R_ref_lag, R_mu_ref, R_yaw_deadband, R_yaw_deadband_ratio, R_kp_yaw,
+    static const int nonneg[] = {R_understeer_gradient, R_ref_lag, R_brake_deadband_factor, R_mu_ref, R_yaw_deadband, R_yaw_deadband_ratio, R_kp_yaw,
                                  R_kd_yaw, R_p_max, R_p_brake_min, R_k_cap, R_ki_cap, R_p_cap_open, R_v_min, R_tcs_slip, R_kp_tcs, R_ki_tcs};
     ModelData *d = &inst->d;
     ModelState *S = &d->s;

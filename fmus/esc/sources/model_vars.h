@@ -3,12 +3,12 @@
 #define MODEL_VARS_H
 
 #define MODEL_IDENTIFIER_STR "esc"
-#define MODEL_GUID "{a7766f32-d67b-5746-acc8-fe7fb555cbf5}"
-#define N_REAL 40
+#define MODEL_GUID "{46196316-5532-5216-991a-7c21b95e5011}"
+#define N_REAL 41
 #define N_INTEGER 0
 #define N_BOOLEAN 3
-#define VR_INTEGER_BASE 40
-#define VR_BOOLEAN_BASE 40
+#define VR_INTEGER_BASE 41
+#define VR_BOOLEAN_BASE 41
 #define N_INTEGER_ALLOC (N_INTEGER > 0 ? N_INTEGER : 1)
 #define N_BOOLEAN_ALLOC (N_BOOLEAN > 0 ? N_BOOLEAN : 1)
 
@@ -52,18 +52,19 @@
 #define R_kd_yaw 29 /* parameter [bar.s2/rad] */
 #define R_p_max 30 /* parameter [bar] */
 #define R_p_brake_min 31 /* parameter [bar] */
-#define R_k_cap 32 /* parameter [s/rad] */
-#define R_ki_cap 33 /* parameter [1/rad] */
-#define R_p_cap_open 34 /* parameter [bar] */
-#define R_v_min 35 /* parameter [m/s] */
-#define R_wheel_radius 36 /* parameter [m] */
-#define R_tcs_slip 37 /* parameter */
-#define R_kp_tcs 38 /* parameter */
-#define R_ki_tcs 39 /* parameter [1/s] */
+#define R_brake_deadband_factor 32 /* parameter */
+#define R_k_cap 33 /* parameter [s/rad] */
+#define R_ki_cap 34 /* parameter [1/rad] */
+#define R_p_cap_open 35 /* parameter [bar] */
+#define R_v_min 36 /* parameter [m/s] */
+#define R_wheel_radius 37 /* parameter [m] */
+#define R_tcs_slip 38 /* parameter */
+#define R_kp_tcs 39 /* parameter */
+#define R_ki_tcs 40 /* parameter [1/s] */
 
-/* Integer variables: index into d.i[], value reference = index + 40 */
+/* Integer variables: index into d.i[], value reference = index + 41 */
 
-/* Boolean variables: index into d.b[], value reference = index + 40 */
+/* Boolean variables: index into d.b[], value reference = index + 41 */
 #define B_esc_enabled 0 /* input */
 #define B_esc_active 1 /* output */
 #define B_tcs_active 2 /* output */
@@ -74,8 +75,8 @@ static const double REAL_START[N_REAL] = {
     0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
     0.0, 0.0, 2.76, 0.0054, 0.15, 2.0,
     1.0, 9.81, 0.05, 0.1, 600.0, 15.0,
-    120.0, 5.0, 20.0, 60.0, 1000.0, 1.5,
-    0.305, 0.08, 5.0, 20.0,
+    120.0, 5.0, 2.0, 25.0, 120.0, 1000.0,
+    1.5, 0.305, 0.08, 5.0, 20.0,
 };
 static const int REAL_KIND[N_REAL] = {
     2, 2, 2, 2, 2, 2,
@@ -84,7 +85,7 @@ static const int REAL_KIND[N_REAL] = {
     3, 3, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
     0, 0, 0, 0, 0, 0,
-    0, 0, 0, 0,
+    0, 0, 0, 0, 0,
 };
 static const char *const REAL_NAME[N_REAL] = {
     "yaw_rate", "ay", "vx", "delta_mean", "p_master", "omega_fl",
@@ -92,8 +93,8 @@ static const char *const REAL_NAME[N_REAL] = {
     "pressure_request_rr", "pressure_cap_fl", "pressure_cap_fr", "pressure_cap_rl", "pressure_cap_rr", "torque_reduction",
     "yaw_rate_ref", "yaw_rate_error", "wheelbase", "understeer_gradient", "ref_lag", "understeer_deadband_factor",
     "mu_ref", "g", "yaw_deadband", "yaw_deadband_ratio", "kp_yaw", "kd_yaw",
-    "p_max", "p_brake_min", "k_cap", "ki_cap", "p_cap_open", "v_min",
-    "wheel_radius", "tcs_slip", "kp_tcs", "ki_tcs",
+    "p_max", "p_brake_min", "brake_deadband_factor", "k_cap", "ki_cap", "p_cap_open",
+    "v_min", "wheel_radius", "tcs_slip", "kp_tcs", "ki_tcs",
 };
 static const int INTEGER_START[N_INTEGER_ALLOC] = {
     0,
@@ -105,7 +106,7 @@ static const char *const INTEGER_NAME[N_INTEGER_ALLOC] = {
     "",
 };
 static const int BOOLEAN_START[N_BOOLEAN_ALLOC] = {
-    1, 0, 0,
+    0, 0, 0,
 };
 static const int BOOLEAN_KIND[N_BOOLEAN_ALLOC] = {
     2, 3, 3,
