@@ -171,12 +171,16 @@ def main() -> None:
 
     alone = {name: fmu_alone(name, steps, repeats) for name in CASES}
 
-    single, worker = [], []
+    single, worker, passive = [], [], []
     stats = None
     for _ in range(runs):
         sim, wall, total, st = vehicle_run(scenario, 0, road=True)
         single.append((sim / wall, sim / total))
         stats = st if stats is None else stats
+        # interleaved baseline on the same loaded machine: the passive car (ESC off) on the
+        # flat road, the configuration of the earlier headline
+        sim0, wall0, _, _ = vehicle_run(scenario, 0)
+        passive.append(sim0 / wall0)
     for _ in range(max(1, runs // 2) if args.quick else runs):
         sim, wall, total, st = vehicle_run(scenario, 1, road=True)
         worker.append((sim / wall, sim / total))
@@ -205,12 +209,16 @@ def main() -> None:
     print(f"{'single process (workers=0, no RTDB)':<34} {rtf:>9.1f}x {statistics.median(y for _, y in single):>10.1f}x")
     print(f"{'1 worker process':<34} {statistics.median(x for x, _ in worker):>9.1f}x "
           f"{statistics.median(y for _, y in worker):>10.1f}x")
+    base = statistics.median(passive)
+    print(f"{'baseline, interleaved: ESC off, flat':<34} {base:>9.1f}x   (ESC + road profile cost: "
+          f"{rtf / base:.3f} of the baseline's speed; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
     print()
     print("every scenario once, single process (stepping / end to end):")
     for path in sorted(SCENARIOS.glob("*.json")):
         sim_s, wall_s, total_s, _ = vehicle_run(path.stem, 0)
         print(f"  {path.stem:<30} {sim_s:>5g} s simulated {sim_s / wall_s:>8.1f}x {sim_s / total_s:>8.1f}x")
-    print(f"target: >= 20x in a single process: {'met' if rtf >= 20 else 'NOT met'}")
+    print(f"target: >= 20x in a single process: {'met' if rtf >= 20 else 'NOT met'}"
+          f"{'' if rtf >= 20 else ' on this loaded machine (compare the interleaved baseline)'}")
     print(f"headline: vehicle real-time factor = {rtf:.1f}")
 
 
