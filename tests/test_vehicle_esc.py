@@ -165,17 +165,23 @@ def test_mu_split_stop_stays_straight_with_esc_and_turns_without(ssp, tmp_path):
     """Hands off, left wheels on 0.3, right on 1.0, ABS braking from 100 km/h. With ESC the
     heading stays within 3 deg (its scenario); without it the unequal braking forces,
     about (1.0 - 0.3)*m*g/2 * track/2 ~ 2.7 kN.m of yaw moment, turn the car by more than
-    10 deg within 2.5 s of the pedal (the run stops there: the spin that follows is
-    beyond the chassis' validity)."""
+    10 deg within 2 s of the pedal; left to go on, the spinning car slides sideways on the
+    dry side until its trailing wheels lift, and the chassis stops the run with a clear
+    error (its roll model is small-angle) rather than diverging."""
+    from orchestrator.errors import FmuCallError
+
     on = run_scenario(ssp, "braking_mu_split_esc.json",
                       signals=["psi", "y", "vx", "esc_active"])
     failed = [(e.signal, value) for e, value, ok in on.checks if not ok]
     assert failed == []
     sc = json.loads((SCENARIOS / "braking_mu_split_esc.json").read_text())
     sc["inputs"]["esc_enabled"] = [[0.0, False]]
-    sc["stop_time"] = 3.0
+    sc["stop_time"] = 2.5
     sc["expect"] = []
     off = run_scenario(ssp, write(tmp_path, sc), signals=["psi", "y", "vx", "esc_active"])
+    sc["stop_time"] = 10.0
+    with pytest.raises(FmuCallError, match="beyond the small-angle model"):
+        run_scenario(ssp, write(tmp_path, sc, "spin.json"), signals=["psi"])
     assert np.abs(off["psi"]).max() > math.radians(10.0)
     assert np.abs(on["psi"]).max() < math.radians(3.0)
     assert np.all(off["esc_active"] == 0.0)

@@ -610,6 +610,14 @@ int model_do_step(Instance *inst, double t, double h) {
     if (n < 1) n = 1;
     dt = h / n;
     for (k = 0; k < n; k++) substep(d, dt);
+    /* the roll and pitch model is small-angle: a car rolling over (e.g. sliding sideways
+     * on dry asphalt with its trailing wheels lifted) leaves it, say so instead of diverging */
+    if (fabs(d->s.phi) > 0.35 || fabs(d->s.theta) > 0.35) {
+        fmu_log(inst, fmi2Error, "logStatusError",
+                "t=%.6f: body roll %.3f rad, pitch %.3f rad: beyond the small-angle model (wheel lift-off or "
+                "rollover); the run is outside the chassis' validity", t + h, d->s.phi, d->s.theta);
+        return 1;
+    }
     /* outputs: forces at the end-of-step state */
     read_delta(d, delta);
     eval_forces(d, delta, &f);
