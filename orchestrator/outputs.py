@@ -26,9 +26,9 @@ from __future__ import annotations
 import errno
 import os
 import stat
-import tempfile
 
 from orchestrator.errors import ConfigError
+from orchestrator.tempdirs import make_part_file
 
 __all__ = ["OutputError", "check_target", "write_atomic", "AtomicOutput", "check_distinct", "check_input_file",
            "read_input_bytes", "estimate_csv_bytes", "check_csv_space", "GB"]
@@ -124,7 +124,7 @@ class AtomicOutput:
         self.target = check_target(path, what)
         folder = os.path.dirname(self.target)
         try:
-            fd, self.temp_path = tempfile.mkstemp(dir=folder, prefix=".rtcosim-", suffix=suffix)
+            fd, self.temp_path = make_part_file(folder, suffix)
         except OSError as exc:
             raise _write_error(self.text, exc) from None
         self._fh = os.fdopen(fd, "wb" if binary else "w", newline=None if binary else "")

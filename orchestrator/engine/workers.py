@@ -29,7 +29,6 @@ import os
 import shutil
 import signal
 import sys
-import tempfile
 import threading
 import time
 import traceback
@@ -41,6 +40,7 @@ from orchestrator.engine import loop as native_loop
 from orchestrator.engine.simulation import Engine, RunEnd, WorkerStopped, WriteEvent
 from orchestrator.errors import ConfigError, RtcosimError, SimulationError
 from orchestrator.fmi.slave import set_extraction_root
+from orchestrator.tempdirs import make_dir
 from orchestrator.native import TICKLOOP as TL
 from orchestrator.plan import SystemPlan
 from rtdb.codec import tick_time
@@ -348,7 +348,7 @@ def run_distributed(plan: SystemPlan, options, db, observers, started: list, err
     import multiprocessing as mp
 
     # the workers extract their FMUs below a folder of this run, removed whatever happens to them
-    run_dir = tempfile.mkdtemp(prefix="rtcosim-run-")
+    run_dir = make_dir("rtcosim-run-")
     set_extraction_root(run_dir)
     try:
         return _distribute(plan, options, db, observers, started, options.workers, mp)

@@ -32,7 +32,6 @@ from __future__ import annotations
 import ctypes
 import os
 import shutil
-import tempfile
 import zipfile
 from ctypes import (POINTER, byref, c_bool, c_char_p, c_double, c_float, c_int, c_int8, c_int16, c_int32,
                     c_int64, c_size_t, c_uint8, c_uint16, c_uint32, c_uint64, c_void_p)
@@ -42,6 +41,7 @@ from pathlib import Path
 from orchestrator import native
 from orchestrator.native import FMILOG
 from orchestrator.errors import FmuCallError, FmuError, FmuLoadError
+from orchestrator.tempdirs import make_dir
 from orchestrator.fmi.description import (INT_RANGES, WIRE_BOOL, WIRE_BOOL2, WIRE_F32, WIRE_F64, WIRE_I8, WIRE_I16,
                                           WIRE_I32, WIRE_I64, WIRE_STR, WIRE_U8, WIRE_U16, WIRE_U32, WIRE_U64,
                                           FmuDescription, read_description)
@@ -139,7 +139,7 @@ class _Extraction:
             return
         if not os.path.exists(fmu_path):
             raise FmuLoadError(f"{fmu_path}: FMU file not found; check the component's source path")
-        self.dir, self.owned = tempfile.mkdtemp(prefix="rtcosim-fmu-", dir=_extraction_root[0]), True
+        self.dir, self.owned = make_dir("rtcosim-fmu-", dir=_extraction_root[0]), True
         try:
             with zipfile.ZipFile(fmu_path) as zf:
                 total = 0

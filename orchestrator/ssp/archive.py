@@ -23,6 +23,7 @@ import threading
 import zipfile
 
 from ..errors import ValidationError
+from ..tempdirs import make_dir
 
 #: Upper limit of the sum of the uncompressed member sizes of one archive.
 MAX_TOTAL_BYTES = 2 * 1024 ** 3
@@ -72,7 +73,7 @@ class Workspace:
     def new_dir(self) -> str:
         if self._closed:
             raise RuntimeError("workspace already closed")
-        path = tempfile.mkdtemp(prefix=TEMP_PREFIX)
+        path = make_dir(TEMP_PREFIX)
         with _live_lock:
             _live_dirs[path] = os.getpid()
         self._dirs.append(path)
