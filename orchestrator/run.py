@@ -186,10 +186,10 @@ def check_run_outputs(plan: SystemPlan, outputs: dict, *, inputs: dict | None = 
 
 
 def load_plan(path: str, *, stop_time=None, step=None, start_time=None, params=None,
-              require_stop: bool = True) -> SystemPlan:
+              require_stop: bool = True, allow_external: bool = False) -> SystemPlan:
     from orchestrator.ssp import load_system
 
-    system = load_system(path)
+    system = load_system(path, allow_external=allow_external)
     return build_plan(system, step=step, stop_time=stop_time, start_time=start_time, params=params,
                       require_stop=require_stop)
 

@@ -339,6 +339,25 @@ def test_archive_component_outside_package(tmp_path):
     assert len(problems) == 1 and "points outside the package" in problems[0]
 
 
+@pytest.mark.parametrize("how", ["absolute", "file-uri", "relative"])
+def test_archive_references_out_of_the_package_are_refused_unless_allowed(tmp_path, how):
+    """A package is self-contained: '../', an absolute path and a file: URI out of it are all
+    refused (all at once, naming the element), and all load with allow_external."""
+    outside = tmp_path / "engine.fmu"
+    outside.write_bytes(b"x")
+    ref = {"absolute": str(outside), "file-uri": outside.as_uri(), "relative": "../engine.fmu"}[how]
+    text = (DATA / "ssp1_basic.ssd").read_text().replace("resources/engine.fmu", ref)
+    files: dict[str, bytes | str] = {"SystemStructure.ssd": text}
+    files.update({f: b"x" for f in BASIC_FMUS})
+    ssp = make_archive(tmp_path / "out.ssp", files)
+    problems = problems_of(ssp)
+    assert len(problems) == 1 and "points outside the package" in problems[0] and "--allow-external" in problems[0]
+    assert "ssd:Component@source" in problems[0]
+    if how != "relative":  # '../' from the extraction folder names nothing the user meant
+        with open_system(ssp, allow_external=True) as s:
+            assert any(os.path.samefile(c.source, outside) for c in s.components if c.source)
+
+
 def test_nested_ssp_package_component(tmp_path):
     inner = make_archive(tmp_path / "inner.ssp", {"SystemStructure.ssd": (DATA / "filter_sub.ssd").read_text(),
                                                   "fmus/lowpass.fmu": b"x"})

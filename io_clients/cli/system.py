@@ -58,7 +58,7 @@ def _cmd_build(args) -> int:
 def _cmd_info(args) -> int:
     from orchestrator.api import load_plan
 
-    plan = load_plan(args.system, step=args.step, require_stop=False)
+    plan = load_plan(args.system, step=args.step, require_stop=False, allow_external=args.allow_external)
     sysm = plan.system
     if sysm.ssp_version == "fmu":  # a bare FMU: a system of one component made on the fly
         d = plan.components[0].description
@@ -96,7 +96,8 @@ def _cmd_info(args) -> int:
 def _cmd_validate(args) -> int:
     from orchestrator.api import load_plan
 
-    plan = load_plan(args.system, step=args.step, params=_params(args.param), require_stop=False)
+    plan = load_plan(args.system, step=args.step, params=_params(args.param), require_stop=False,
+                     allow_external=args.allow_external)
     for note in plan.notes:
         print(f"note: {note}")
     print(f"{args.system}: valid ({len(plan.components)} components, {len(plan.signals)} signals)")
@@ -132,7 +133,8 @@ def _cmd_run(args) -> int:
                          on_overrun=args.on_overrun, rtdb=not args.no_rtdb, name=args.name, workers=args.workers,
                          cpus=_cpus(args.cpus), watchdog=args.watchdog, rt_priority=args.rt_priority,
                          fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file)
-    plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params)
+    plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params,
+                     allow_external=args.allow_external)
     if args.input:
         from dataclasses import replace
 
@@ -143,7 +145,8 @@ def _cmd_run(args) -> int:
                  if name not in params and name.partition(".")[2] not in params}
         if start:  # each driven input starts (in initialization) from the file's value at the start time
             options = replace(options, params={**options.params, **start})
-            plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params)
+            plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params,
+                     allow_external=args.allow_external)
         options = replace(options, profiles=tuple(options.profiles) + tuple(profiles))
     observers, checks = [], []
     if scenario is not None:
@@ -276,12 +279,16 @@ def register(sub) -> None:
     p.add_argument("system")
     p.add_argument("--step", type=float, help="base communication step [s]")
     p.add_argument("--all", action="store_true", help="also list parameters")
+    p.add_argument("--allow-external", action="store_true",
+                   help="let a package (.ssp) reference files outside itself (absolute paths, file:, '../')")
     p.set_defaults(handler=_cmd_info)
 
     p = sub.add_parser("validate", help="report every problem of a system description at once")
     p.add_argument("system")
     p.add_argument("--step", type=float)
     p.add_argument("--param", action="append", metavar="COMP.VAR=VALUE")
+    p.add_argument("--allow-external", action="store_true",
+                   help="let a package (.ssp) reference files outside itself (absolute paths, file:, '../')")
     p.set_defaults(handler=_cmd_validate)
 
     p = sub.add_parser("run", help="run a system")
@@ -292,6 +299,8 @@ def register(sub) -> None:
                         "(rtcosim stop, Ctrl-C)")
     p.add_argument("--step", type=float, help="base communication step [s]")
     p.add_argument("--param", action="append", metavar="COMP.VAR=VALUE", help="set a parameter (wins over the file)")
+    p.add_argument("--allow-external", action="store_true",
+                   help="let a package (.ssp) reference files outside itself (absolute paths, file:, '../')")
     p.add_argument("--start-values", nargs="+", action="extend", metavar="NAME=VALUE",
                    help="start values and parameters, like --param (fmpy's option; for a bare FMU the variable "
                         "names alone)")

@@ -29,26 +29,27 @@ __all__ = [
 ]
 
 
-def load_system(path: str | os.PathLike[str]) -> SystemStructure:
+def load_system(path: str | os.PathLike[str], *, allow_external: bool = False) -> SystemStructure:
     """Read the system description at ``path`` (.ssp, .ssd, OspSystemStructure.xml, or a folder
     holding one of them).
 
     Files extracted from an archive stay on disk until the interpreter exits (the
     returned component sources point there); use :func:`open_system` to remove them
-    earlier. Nothing is left behind when loading fails."""
+    earlier. Nothing is left behind when loading fails. A package (.ssp) is self-contained:
+    a reference out of it ('../', an absolute path, file:) is refused unless ``allow_external``."""
     ws = Workspace()
     try:
-        return load_into(path, ws)
+        return load_into(path, ws, allow_external=allow_external)
     except BaseException:
         ws.close()
         raise
 
 
 @contextmanager
-def open_system(path: str | os.PathLike[str]) -> Iterator[SystemStructure]:
+def open_system(path: str | os.PathLike[str], *, allow_external: bool = False) -> Iterator[SystemStructure]:
     """Like :func:`load_system`, but removes the extracted files when the block ends."""
     ws = Workspace()
     try:
-        yield load_into(path, ws)
+        yield load_into(path, ws, allow_external=allow_external)
     finally:
         ws.close()

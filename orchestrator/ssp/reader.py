@@ -42,9 +42,10 @@ from .xmlutil import OSP_SS_NS, XmlDoc, fmt_list, label, split_tag
 __all__ = ["load_into"]
 
 
-def load_into(path: str | os.PathLike[str], workspace: Workspace) -> SystemStructure:
-    """Load the system description at ``path``; extraction folders go into ``workspace``."""
-    files = SourceFiles(os.fspath(path), workspace)
+def load_into(path: str | os.PathLike[str], workspace: Workspace, *, allow_external: bool = False) -> SystemStructure:
+    """Load the system description at ``path``; extraction folders go into ``workspace``.
+    ``allow_external``: a package (.ssp) may reference files outside itself."""
+    files = SourceFiles(os.fspath(path), workspace, allow_external=allow_external)
     p = files.user_path
     if not os.path.exists(p):
         raise ValidationError([f"{p}: file: does not exist; give the path of an .ssp, .ssd, "

@@ -37,9 +37,11 @@ MAX_FMU_MEMBER_BYTES = 256 * 1024 * 1024
 class SourceFiles:
     """The files of one load and the problems found in them."""
 
-    def __init__(self, user_path: str, workspace: Workspace) -> None:
+    def __init__(self, user_path: str, workspace: Workspace, *, allow_external: bool = False) -> None:
         self.user_path = user_path
         self.workspace = workspace
+        #: whether a package (.ssp) may reference files outside itself ('../', absolute, file://)
+        self.allow_external = allow_external
         self.problems = Problems()
         base = os.path.dirname(user_path)
         self._roots: list[tuple[str, str]] = [(os.path.realpath(base or "."), base)]  # (real folder, display prefix)
@@ -109,29 +111,32 @@ class SourceFiles:
         parts = urlsplit(uri.strip())
         frag = unquote(parts.fragment)
         if parts.scheme == "file":
-            path = url2pathname(unquote(parts.path))
             if parts.netloc not in ("", "localhost"):
                 self.problems.add(where, elabel, f"'{uri}' names another host",
                                   "use a relative path or a local file: URI")
                 return None, frag
-            return os.path.normpath(path), frag
-        if parts.scheme:
+            path = os.path.normpath(url2pathname(unquote(parts.path)))
+        elif parts.scheme:
             self.problems.add(where, elabel, f"the URI scheme '{parts.scheme}:' of '{uri}' is not supported",
                               "put the file into the package (or next to the .ssd) and give a relative path")
             return None, frag
-        rel = unquote(parts.path)
-        if not rel:
-            return None, frag  # same-document reference ('#id')
-        if os.path.isabs(rel):
-            return os.path.normpath(rel), frag
-        base = base_dir or doc.base_dir
-        path = os.path.normpath(os.path.join(base, rel.replace("/", os.sep)))
-        if doc.confine is not None and base_dir is None:
+        else:
+            rel = unquote(parts.path)
+            if not rel:
+                return None, frag  # same-document reference ('#id')
+            if os.path.isabs(rel):
+                path = os.path.normpath(rel)
+            else:
+                path = os.path.normpath(os.path.join(base_dir or doc.base_dir, rel.replace("/", os.sep)))
+        # a package is self-contained: relative ('../'), absolute and file: references alike
+        # must stay inside it unless the user allows external files
+        if doc.confine is not None and base_dir is None and not self.allow_external:
             root = os.path.realpath(doc.confine)
             real = os.path.realpath(path)
             if real != root and not real.startswith(root + os.sep):
                 self.problems.add(where, elabel, f"'{uri}' points outside the package",
-                                  "put the file into the .ssp archive and reference it relative to the .ssd")
+                                  "put the file into the .ssp archive and reference it relative to the .ssd, "
+                                  "or allow files outside the package with --allow-external")
                 return None, frag
         return path, frag
 
