@@ -58,6 +58,9 @@ class RunOptions:
     profiles: tuple = ()  # input profiles (scenario, replay): (signal name, positions in ticks, values, hold[, force])
     fmi_trace: tuple[str, ...] = ()  # components whose FMI calls are traced ('*': all)
     fmi_trace_file: str | None = None  # where the trace goes (None: stderr)
+    # how components are spread over workers: 'auto' (the previous run's step costs, else by
+    # rate), 'rate', or 'measure' (step every FMU in a throw-away process first: asked for only)
+    balance: str = "auto"
 
 
 class Observer:
@@ -236,6 +239,10 @@ def run_plan(plan: SystemPlan, options: RunOptions = RunOptions(), *, on_chunk=N
         else:
             end, wall, notes, feeder, strings, engine = _run_here(plan, options, db, observers, started, on_chunk)
         result = _result(plan, db, end, wall, feeder, csv, notes, strings)
+        if options.workers:
+            from orchestrator.engine.costs import remember_costs
+
+            remember_costs(plan, db.stats_rows)  # balances the next run without stepping any FMU outside it
         _end_observers(started, end, result.stats, errors)
         db.header["run_state"] = L.STOPPED
     except _Terminate:

@@ -5,6 +5,7 @@ abort or hang on request).
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -218,3 +219,35 @@ def test_components_exchanging_strings_step_in_the_coordinating_worker(tmp_path,
                     conns, h=0.1, stop=0.5)
     proc = rtcosim("run", bad, "--workers", "2")
     assert proc.returncode == 2 and "exchanges String signals" in proc.stderr
+
+
+_forks = [0]
+os.register_at_fork(after_in_parent=lambda: _forks.__setitem__(0, _forks[0] + 1))
+
+
+def test_no_fmu_steps_outside_the_run_unless_balance_measure_is_asked(tmp_path, test_fmus, monkeypatch):
+    """On a HIL bench an FMU may drive hardware: by default the workers are balanced by the
+    previous run's step costs (or by rate) and no process but the run's own workers ever
+    loads an FMU; --balance measure adds one throw-away process that steps them all."""
+    from orchestrator.run import RunOptions, load_plan, run_plan
+
+    monkeypatch.setenv("RTCOSIM_CACHE", str(tmp_path / "cache"))
+    shutil.copy(test_fmus["Counter"], tmp_path / "Counter.fmu")
+    ssd = write_ssd(tmp_path, "bal", [component("a", "Counter.fmu"), component("b", "Counter.fmu"),
+                                      component("c", "Counter.fmu")], [], h=0.01, stop=0.1)
+
+    def run(balance):
+        before = _forks[0]
+        result = run_plan(load_plan(str(ssd)), RunOptions(workers=2, balance=balance, name=run_name("bal")))
+        return _forks[0] - before, " ".join(result.notes)
+
+    forks, notes = run("auto")  # nothing remembered yet: by rate
+    assert forks == 2 and "balanced by rate" in notes
+    memory = json.loads((tmp_path / "cache" / "step-costs.json").read_text())
+    assert len(memory) == 1 and all(v["ns"] > 0 for v in memory.values())  # one FMU at one step size
+    forks, notes = run("auto")  # the first run's costs balance the second
+    assert forks == 2 and "balanced by the previous run's step costs" in notes
+    forks, notes = run("rate")
+    assert forks == 2 and "balanced by rate" in notes
+    forks, notes = run("measure")  # asked for: one more process, which steps every FMU
+    assert forks == 3 and "balanced by measured step cost" in notes

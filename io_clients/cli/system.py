@@ -132,7 +132,8 @@ def _cmd_run(args) -> int:
                          signals=tuple(args.signals or ()), every=args.every, realtime=args.realtime, rtf=args.rtf,
                          on_overrun=args.on_overrun, rtdb=not args.no_rtdb, name=args.name, workers=args.workers,
                          cpus=_cpus(args.cpus), watchdog=args.watchdog, rt_priority=args.rt_priority,
-                         fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file)
+                         fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file,
+                         balance=args.balance)
     plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params,
                      allow_external=args.allow_external)
     if args.input:
@@ -334,6 +335,10 @@ def register(sub) -> None:
     p.add_argument("--rt-priority", type=int, default=0, metavar="P",
                    help="run the workers SCHED_FIFO at priority P (1..99) with locked memory (needs the right "
                         "to; says so when it is refused)")
+    p.add_argument("--balance", choices=("auto", "rate", "measure"), default="auto",
+                   help="spread components over workers by the previous run's step costs, else by rate (auto, "
+                        "default), by rate alone, or by costs measured first in a throw-away process (measure: "
+                        "steps every FMU outside the run, do not use with FMUs that drive hardware)")
     p.add_argument("--watchdog", type=float, default=10.0, metavar="S",
                    help="with --workers: an FMU step longer than S seconds counts as hung (default 10)")
     p.add_argument("--fmi-trace", action="append", metavar="COMP",

@@ -361,9 +361,14 @@ def _distribute(plan, options, db, observers, started, n_workers, mp):
     costs = {}
     notes = []
     if n_workers > 1 and any(c.worker is None for c in plan.components):
-        costs, problem = measure_step_costs(plan)  # balance by measured step cost
-        if problem:
-            notes.append(f"step costs not measured ({problem}); workers balanced by rate")
+        if options.balance == "measure":  # steps every FMU outside the run: only when asked
+            costs, problem = measure_step_costs(plan)
+            if problem:
+                notes.append(f"step costs not measured ({problem}); workers balanced by rate")
+        elif options.balance == "auto":
+            from orchestrator.engine.costs import remembered_costs
+
+            costs = remembered_costs(plan)  # {} (balance by rate) until a run of these FMUs is remembered
     workers = assign_workers(plan, n_workers, costs)
     n_workers = max(workers) + 1 if workers else 1
     cpus = list(options.cpus) if options.cpus else sorted(os.sched_getaffinity(0))
@@ -385,7 +390,8 @@ def _distribute(plan, options, db, observers, started, n_workers, mp):
     notes += more
     if n_workers > 1:
         layout = ", ".join(f"{c.name}->{w + 1}" for c, w in zip(plan.components, workers))
-        how = "measured step cost" if costs else "rate"
+        how = ("rate" if not costs else "measured step cost" if options.balance == "measure"
+               else "the previous run's step costs")
         notes.append(f"workers: {layout} (balanced by {how} where the SSP annotation gives no worker)")
     return end, wall, notes, feeder, strings
 
