@@ -81,8 +81,14 @@ class Engine:
     def __init__(self, plan: SystemPlan, *, f64: np.ndarray | None = None, i64: np.ndarray | None = None,
                  forced_f64: np.ndarray | None = None, forced_i64: np.ndarray | None = None,
                  stats: np.ndarray | None = None, on_event=None, logging_on: bool = False,
-                 local: set[int] | None = None, group=None, profiles=(), fmi_trace=(), fmi_trace_file=None):
+                 local: set[int] | None = None, group=None, profiles=(), fmi_trace=(), fmi_trace_file=None,
+                 call_watch=None):
         self.plan = plan
+        # call_watch(component index, call, tick) before each FMI call this object makes from
+        # Python (instantiate, initialization, terminate, free), call_watch(-1, None, 0) after:
+        # a supervisor's watchdog sees which FMU is in which call (the tick loop's own calls
+        # are watched in C); index -2: one of this process's FMUs; tick -1: at the end of the run
+        self._watch = call_watch or (lambda idx, call, tick: None)
         self._fmi_trace = FmiTraceConfig(fmi_trace, fmi_trace_file)  # components whose FMI calls are traced
         self._profiles = list(profiles)  # (signal name, positions in ticks, values, hold[, force])
         # which components this process instantiates and steps (all, unless a worker)
@@ -213,22 +219,36 @@ class Engine:
             if s.start is not None and (s.owner in mine or (s.owner == "" and group.coordinator)):
                 self._put_store(s, s.start)
         try:
+            watch = self._watch
             for idx, comp in enumerate(plan.components):
+                if idx not in self.local:
+                    self._slaves.append(None)
+                    continue
+                watch(idx, "Instantiate", 0)
                 self._slaves.append(open_slave(comp.fmu, comp.name, description=comp.description,
-                                               logging_on=self._logging_on, trace=self._fmi_trace.tracer(comp.name))
-                                    if idx in self.local else None)
-            for comp, slave in self._local_pairs():
+                                               logging_on=self._logging_on, trace=self._fmi_trace.tracer(comp.name)))
+                watch(-1, None, 0)
+            for idx, (comp, slave) in enumerate(zip(plan.components, self._slaves)):
+                if slave is None:
+                    continue
                 # parameters and start values before EnterInitializationMode where FMI allows
                 # it (an FMU may read them when it enters initialization mode), the rest in it
                 def publish(var, value, comp=comp):
                     if not var.is_array:  # FMI 3 arrays are set whole and are not signals
                         self._put_store(self._signals[f"{comp.name}.{var.name}"], value)
+                watch(idx, "EnterInitializationMode", 0)
                 slave.initialize_with(comp.parameters, plan.start_time, None if plan.unbounded else plan.stop_time,
                                       on_set=publish)
+                watch(-1, None, 0)
             group.barrier()
+            watch(-2, "Get/Set during initialization", 0)  # -2: one of this process's FMUs
             self._settle()
-            for _comp, slave in self._local_pairs():
-                slave.exit_initialization()
+            watch(-1, None, 0)
+            for idx, slave in enumerate(self._slaves):
+                if slave is not None:
+                    watch(idx, "ExitInitializationMode", 0)
+                    slave.exit_initialization()
+                    watch(-1, None, 0)
             self._read_outputs()
             for comp, _slave in self._local_pairs():
                 for t in comp.post_transfers:
@@ -251,6 +271,7 @@ class Engine:
                     self._loop.add_profile(sig.store == STORE_F64, sig.slot, hold, positions, values, force=force)
             self._initialized = True
         except BaseException:
+            self._watch(-1, None, 0)  # the call returned (with an error): nothing is hung
             group.abort()
             self.close()
             raise
@@ -447,18 +468,21 @@ class Engine:
                 self.strings[slot] = self._loop.get_str(slot)
             self._loop.close()
             self._loop = None
-        for slave in self._slaves:
+        for idx, slave in enumerate(self._slaves):
             if slave is None:
                 continue
             try:
                 if self._initialized:
+                    self._watch(idx, "Terminate", -1)
                     slave.terminate()
             except Exception as exc:  # noqa: BLE001 - kept for the run to report after clean-up
                 self.close_errors.append(exc)
             try:
+                self._watch(idx, "FreeInstance", -1)
                 slave.close()
             except Exception as exc:  # noqa: BLE001
                 self.close_errors.append(exc)
+            self._watch(-1, None, 0)
         self._slaves.clear()
 
     def __enter__(self):

@@ -51,6 +51,9 @@ MAX_WORKERS = TL.MAX_WORKERS
 DEFAULT_SPIN_US = 20.0
 INIT_TIMEOUT_S = 120.0
 # the sync block (tl_sync_t, tl_wslot_t) is declared in tickloop.h: see loop.sync_dtype()
+#: the FMI calls a worker is watched in (Engine's call_watch names; 0: the tick loop's step)
+CALLS = ("DoStep", "Instantiate", "EnterInitializationMode", "Get/Set during initialization",
+         "ExitInitializationMode", "Terminate", "FreeInstance")
 _SIGNALS = {getattr(signal, n): n for n in ("SIGSEGV", "SIGABRT", "SIGBUS", "SIGFPE", "SIGILL", "SIGKILL", "SIGTERM")}
 
 
@@ -173,11 +176,29 @@ class _SharedBlock:
 
     def __init__(self):
         size = native_loop.sync_size()  # the loader checked it against tl_sync_t
-        self.mm = mmap.mmap(-1, size + 64, mmap.MAP_SHARED, mmap.PROT_READ | mmap.PROT_WRITE)
+        n_words = 8 + MAX_WORKERS
+        self.mm = mmap.mmap(-1, size + 8 * n_words, mmap.MAP_SHARED, mmap.PROT_READ | mmap.PROT_WRITE)
         self.addr = ctypes.addressof(ctypes.c_char.from_buffer(self.mm))
         native_loop.sync_init(self.addr)
         self.sync = np.ndarray((), native_loop.sync_dtype(), self.mm, 0)
-        self.words = np.ndarray(8, np.int64, self.mm, size)  # [0]: shared init verdict
+        # [0]: shared init verdict; [8 + w]: the FMI call worker w is in (index of CALLS;
+        # 0: the tick loop's step), with the slot's cur_slave, cur_tick and step_started_ns
+        self.words = np.ndarray(n_words, np.int64, self.mm, size)
+
+    def watcher(self, me: int):
+        """Engine's call_watch for worker ``me``: marks the FMI call it makes from Python in
+        the slot the supervisor's watchdog reads (as the tick loop marks its steps)."""
+        slot, words = self.sync["w"][me], self.words
+
+        def watch(idx: int, call: str | None, tick: int) -> None:
+            if call is None:
+                slot["step_started_ns"] = 0
+                words[8 + me] = 0
+                return
+            words[8 + me] = CALLS.index(call)
+            slot["cur_slave"], slot["cur_tick"] = idx, tick
+            slot["step_started_ns"] = time.monotonic_ns()
+        return watch
 
     def stop(self):
         native_loop.sync_stop(self.addr)
@@ -218,6 +239,17 @@ class _Child:
     status: int | None = None  # os.waitpid status once reaped
     report: dict | None = None
     hung: bool = False
+    report_read: bool = False
+    stopped_since: int | None = None  # monotonic ns since it is stopped (SIGSTOP), None: running
+    frozen: bool = False  # killed after staying stopped past the watchdog
+    components: tuple = ()  # names of the FMUs it steps
+
+    @property
+    def died(self) -> bool:
+        """Gone without its report: killed by a signal, or exit()/_exit() called inside an FMU."""
+        if self.status is None:
+            return False
+        return os.WIFSIGNALED(self.status) or self.frozen or (self.report_read and self.report is None)
 
 
 def _pin(worker: int, cpus: list[int]) -> str | None:
@@ -276,7 +308,8 @@ def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barri
 
         engine = Engine(plan, f64=db.work_f64, i64=db.work_i64, forced_f64=db.forced_f64, forced_i64=db.forced_i64,
                         stats=db.stats_rows, on_event=log, local=local, group=group, profiles=options.profiles,
-                        fmi_trace=options.fmi_trace, fmi_trace_file=options.fmi_trace_file)
+                        fmi_trace=options.fmi_trace, fmi_trace_file=options.fmi_trace_file,
+                        call_watch=block.watcher(me))
         engine.initialize()
         engine.loop.set_sync(block.addr, me, len(set(workers)) if workers else 1, int(options.spin_us * 1000))
         if me == 0:
@@ -413,7 +446,8 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
             finally:
                 os._exit(code)
         os.close(wfd)
-        children.append(_Child(w, pid, r))
+        children.append(_Child(w, pid, r, components=tuple(c.name for c, k in zip(plan.components, workers)
+                                                           if k == w)))
 
     def consumed(next_row):
         block.sync["hist_consumed"] = next_row
@@ -426,8 +460,10 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
         for o in observers:
             o.on_start(db)
             started.append(o)
-        _supervise(children, block, feeder, options.watchdog)
-    except KeyboardInterrupt:
+        with _Interrupts() as interrupts:
+            _supervise(children, block, feeder, options.watchdog, db=db, interrupts=interrupts)
+        interrupted = interrupts.count > 0
+    except KeyboardInterrupt:  # before the handler was in place, or not the main thread
         interrupted = True
         block.stop()
         _reap_all(children, grace=2.0)
@@ -437,7 +473,7 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
         raise
     wall = time.perf_counter() - t0
     for c in children:
-        c.report = _read_report(c.report_fd)
+        _take_report(c)
     if children[0].report and "wall" in children[0].report:
         wall = float(children[0].report["wall"])  # stepping only, as in a single-process run
     end, failure = _outcome(plan, children, block, options.watchdog)
@@ -473,11 +509,30 @@ def _read_report(fd: int) -> dict | None:
         return None
 
 
+def _take_report(c: _Child) -> None:
+    """Read a reaped worker's report once (the pipe holds all of it: its only writer is gone)."""
+    if not c.report_read:
+        c.report = _read_report(c.report_fd)
+        c.report_read = True
+
+
 def _reap(c: _Child, block=None) -> None:
-    if c.status is None:
-        pid, status = os.waitpid(c.pid, os.WNOHANG)
-        if pid:
-            c.status = status
+    """Note an exit (reading the report), a stop (SIGSTOP) or a continue of worker ``c``."""
+    if c.status is not None:
+        return
+    try:
+        pid, status = os.waitpid(c.pid, os.WNOHANG | os.WUNTRACED | os.WCONTINUED)
+    except ChildProcessError:
+        return
+    if not pid:
+        return
+    if os.WIFSTOPPED(status):
+        c.stopped_since = c.stopped_since or time.monotonic_ns()
+    elif os.WIFCONTINUED(status):
+        c.stopped_since = None
+    else:
+        c.status = status
+        _take_report(c)
 
 
 def _reap_all(children, grace: float) -> None:
@@ -492,16 +547,60 @@ def _reap_all(children, grace: float) -> None:
                 os.kill(c.pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
-            _, c.status = os.waitpid(c.pid, 0)
+            while c.status is None:
+                _, status = os.waitpid(c.pid, 0)
+                if os.WIFEXITED(status) or os.WIFSIGNALED(status):
+                    c.status = status
 
 
-def _supervise(children, block: _SharedBlock, feeder, watchdog_s: float) -> None:
-    """Until every worker has exited: reap, watch, feed. A worker killed by a signal (a
-    crashed FMU) or hung past the watchdog stops all the others."""
+class _Interrupts:
+    """Ctrl-C during supervision as a count, not an exception: an exception could land in the
+    middle of feeding an observer (a row written twice, or a CSV cut mid-line). The first
+    asks the run to stop cleanly at the next tick boundary (as ``rtcosim stop``), a second
+    stops it at once. Only the main thread can take signals; elsewhere nothing changes."""
+
+    def __init__(self):
+        self.count = 0
+        self._old = None
+
+    def _on_sigint(self, signum, frame):
+        self.count += 1
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._on_sigint)
+        return self
+
+    def __exit__(self, *exc):
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
+
+
+def _supervise(children, block: _SharedBlock, feeder, watchdog_s: float, *, db=None, interrupts=None) -> None:
+    """Until every worker has exited: reap, watch, feed. A worker that dies (signal, exit())
+    or hangs in an FMI call past the watchdog, or stays stopped (SIGSTOP) past it, stops all
+    the others. A Ctrl-C (``interrupts``) stops the run cleanly through the RTDB's run
+    control, so every tick until the stop reaches the observers; a second one, or a clean
+    stop that takes longer than the watchdog (at least 5 s), stops it at once."""
+    from rtdb.errors import RtdbError
+
+    stop_deadline = None
     while True:
+        if interrupts is not None and interrupts.count:
+            if stop_deadline is None:
+                stop_deadline = time.monotonic() + max(5.0, watchdog_s)
+                try:
+                    db.stop()  # the coordinator ends the run at the next tick boundary
+                except (RtdbError, AttributeError):
+                    interrupts.count += 1
+            if interrupts.count > 1 or time.monotonic() > stop_deadline:
+                block.stop()
+                _reap_all(children, grace=2.0)
+                return
         for c in children:
             _reap(c)
-        if any(c.status is not None and os.WIFSIGNALED(c.status) for c in children):
+        if any(c.died for c in children):
             block.stop()
             _reap_all(children, grace=1.0)
             return
@@ -509,12 +608,40 @@ def _supervise(children, block: _SharedBlock, feeder, watchdog_s: float) -> None
             return
         now = time.monotonic_ns()
         for c in children:
+            if c.status is not None or watchdog_s <= 0:
+                continue
             started = int(block.sync["w"][c.worker]["step_started_ns"])
-            if c.status is None and started and watchdog_s > 0 and now - started > watchdog_s * 1e9:
+            if started and now - started > watchdog_s * 1e9:  # hung in an FMI call (any call: see CALLS)
                 c.hung = True
+                os.kill(c.pid, signal.SIGKILL)
+            elif c.stopped_since and now - c.stopped_since > watchdog_s * 1e9:  # SIGSTOP, never continued
+                c.frozen = True
                 os.kill(c.pid, signal.SIGKILL)
         feeder.feed()
         time.sleep(0.002)
+
+
+def _in_call(plan, block, c: _Child) -> tuple[str, str | None]:
+    """(who, "its <FMI call> at t=<time> s") of the call worker ``c`` was in when it died or
+    hung, from its slot; (worker, None) between calls."""
+    slot = block.sync["w"][c.worker]
+    if int(slot["step_started_ns"]) == 0 and not c.hung:
+        return f"worker {c.worker}" + (f" ({', '.join(c.components)})" if c.components else ""), None
+    idx, tick = int(slot["cur_slave"]), int(slot["cur_tick"])
+    code = int(block.words[8 + c.worker])
+    name = CALLS[code] if 0 <= code < len(CALLS) else "an FMI call"
+    if tick < 0 and 0 <= idx < len(plan.components):  # at the end: where the FMU's last step took it
+        rate = plan.components[idx].rate
+        last_started = max(0, max(int(w["progress"]) for w in block.sync["w"])) // rate * rate
+        tick = min(last_started + rate, plan.n_end)
+    at = f" at t={plan.tick_time(max(tick, 0)):.6g} s"
+    if 0 <= idx < len(plan.components):
+        comp = plan.components[idx]
+        prefix = "fmi3" if comp.description.fmi_version.startswith("3") else "fmi2"
+        if prefix == "fmi3" and name == "Instantiate":
+            name = "InstantiateCoSimulation"
+        return f"FMU '{comp.name}'", f"its {prefix}{name}{at}"
+    return f"an FMU of worker {c.worker}", f"{name}{at}"
 
 
 def _last_safe(block, n_workers, db) -> int:
@@ -526,24 +653,24 @@ def _last_safe(block, n_workers, db) -> int:
 def _outcome(plan, children, block, watchdog_s):
     """(RunEnd or None, exception or None) from the workers' exits and reports."""
     w0 = children[0].report or {}
-    for c in children:  # crashes and hangs first: the FMU in the call is named
+    for c in children:  # deaths and hangs first: the FMU in the call, the call and the time are named
+        if not (c.died or c.hung):
+            continue
         st = c.status
-        crashed = st is not None and os.WIFSIGNALED(st)
-        if crashed or c.hung:
-            slot = block.sync["w"][c.worker]
-            idx, tick = int(slot["cur_slave"]), int(slot["cur_tick"])
-            in_call = int(slot["step_started_ns"]) != 0 or c.hung
-            what = f"FMU '{plan.components[idx].name}'" if in_call and 0 <= idx < len(plan.components) else \
-                f"worker {c.worker}"
-            at = f" in its step at t={plan.tick_time(tick):.6g} s" if in_call else ""
-            if c.hung:
-                how = f"hung: its step at t={plan.tick_time(tick):.6g} s did not return within {watchdog_s:g} s"
-                at = ""
-            else:
-                sig = os.WTERMSIG(st)
-                how = f"crashed ({_SIGNALS.get(sig, f'signal {sig}')})"
-            return None, SimulationError(f"{what} {how}{at} (worker {c.worker}); the run was stopped, results so "
-                                         "far are kept")
+        what, call = _in_call(plan, block, c)
+        if c.hung:
+            how = f"hung: {call} did not return within {watchdog_s:g} s"
+        elif c.frozen:
+            how = (f"was stopped (SIGSTOP) for more than the watchdog's {watchdog_s:g} s"
+                   + (f", in {call}" if call else ""))
+        elif os.WIFSIGNALED(st):
+            sig = os.WTERMSIG(st)
+            how = f"crashed ({_SIGNALS.get(sig, f'signal {sig}')})" + (f" in {call}" if call else "")
+        else:
+            how = (f"ended its worker process (exit code {os.WEXITSTATUS(st)}, exit() called"
+                   + (f" in {call})" if call else ")"))
+        return None, SimulationError(f"{what} {how} (worker {c.worker}); the run was stopped, results so "
+                                     "far are kept")
     errors = [c.report for c in children if c.report and c.report.get("kind") == "error"]
     if errors:
         first = min(errors, key=lambda r: r["worker"] if "another worker" not in r["message"] else 99)

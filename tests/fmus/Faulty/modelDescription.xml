@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="Faulty" guid="{26f3e749-7988-49bc-934a-22b84a14a124}" description="rtcosim test FMU: y = u; fails on request (parameter mode) in a doStep starting at t &gt;= fail_at: 1 error, 2 discard, 3 fatal, 4 request termination, 5 segfault, 6 abort, 7 hang; 8 fails initialization" generationTool="rtcosim tests/fmus (hand-written C)" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="Faulty" guid="{26f3e749-7988-49bc-934a-22b84a14a124}" description="rtcosim test FMU: y = u; fails on request (parameter mode) in a doStep starting at t &gt;= fail_at: 1 error, 2 discard, 3 fatal, 4 request termination, 5 segfault, 6 abort, 7 hang; 8 fails initialization; 9 exit(), 10 _exit(); life-cycle faults by FAULTY_LIFECYCLE=call:hang|exit|segfault" generationTool="rtcosim tests/fmus (hand-written C)" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="Faulty" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"/>
   <LogCategories>
     <Category name="logEvents" description="life-cycle messages (debug logging)"/>
@@ -15,7 +15,7 @@
       <Real/>
     </ScalarVariable>
     <!-- index 2 -->
-    <ScalarVariable name="mode" valueReference="1" description="0 none, 1 error, 2 discard, 3 fatal, 4 terminate, 5 segfault, 6 abort, 7 hang, 8 fail initialization" causality="parameter" variability="tunable">
+    <ScalarVariable name="mode" valueReference="1" description="0 none, 1 error, 2 discard, 3 fatal, 4 terminate, 5 segfault, 6 abort, 7 hang, 8 fail initialization, 9 exit(), 10 _exit()" causality="parameter" variability="tunable">
       <Integer start="0"/>
     </ScalarVariable>
     <!-- index 3 -->

@@ -11,7 +11,7 @@
   <DefaultExperiment startTime="0" stopTime="1" stepSize="0.01"/>
   <ModelVariables>
     <Float64 name="time" valueReference="0" description="simulation time" causality="independent" variability="continuous"/>
-    <Int32 name="mode" valueReference="1" description="0 none, 1 error, 2 discard, 3 fatal, 4 terminate, 5 segfault, 6 abort, 7 hang, 8 fail initialization" causality="parameter" variability="tunable" start="0"/>
+    <Int32 name="mode" valueReference="1" description="0 none, 1 error, 2 discard, 3 fatal, 4 terminate, 5 segfault, 6 abort, 7 hang, 8 fail initialization, 9 exit(), 10 _exit()" causality="parameter" variability="tunable" start="0"/>
     <Float64 name="fail_at" valueReference="2" description="the fault hits the first doStep starting at t &gt;= fail_at" causality="parameter" variability="tunable" start="1"/>
     <Float64 name="u" valueReference="3" description="input" causality="input" variability="continuous" start="0"/>
     <Float64 name="y" valueReference="4" description="= u" causality="output" variability="continuous"/>

@@ -13,11 +13,19 @@
  *   5  segmentation fault (store through a NULL pointer)
  *   6  abort()
  *   7  never returns (sleeps in an endless loop)
+ *   9  exit(3): the whole process ends, as a supplier FMU calling exit() ends it
+ *  10  _exit(4): the same without exit handlers
  * mode 8 makes EnterInitializationMode (or, when set during initialization,
  * ExitInitializationMode) log an error and return Error.
+ * Life-cycle calls misbehave by the environment variable FAULTY_LIFECYCLE="<call>:<how>"
+ * (call: Instantiate, EnterInitializationMode, ExitInitializationMode, Terminate,
+ * FreeInstance; how: hang, exit, segfault), read when the call starts: a parameter cannot
+ * reach Instantiate.
  * mode and fail_at are tunable, so a test can arm the fault during the run.
  */
 #include "tf_common.h"
+
+#include <unistd.h> /* _exit (after tf_common.h, which sets the feature macros) */
 
 #define NAME "Faulty" /* the same message texts in both versions */
 
@@ -78,13 +86,26 @@ static TfStatus do_step(TfInstance *inst, double t, double h, TfStepResult *resu
         TF_LOG(inst, TF_WARNING, NAME ": hanging on request at t=%g", t);
         tf_hang();
         return TF_FATAL;
+    case 9:
+        exit(3);
+    case 10:
+        _exit(4);
     default:
         return TF_OK;
     }
 }
 
+static void on_call(const char *call) {
+    const char *fault = getenv("FAULTY_LIFECYCLE");
+    size_t n = strlen(call);
+    if (!fault || strncmp(fault, call, n) != 0 || fault[n] != ':') return;
+    if (strcmp(fault + n + 1, "hang") == 0) tf_hang();
+    if (strcmp(fault + n + 1, "exit") == 0) exit(5);
+    if (strcmp(fault + n + 1, "segfault") == 0) tf_segfault();
+}
+
 static const TfModel TF_MODEL = {
-    TF_NAME, TF_GUID, VARS, N_VARS, calculate, check_init, check_init, do_step,
+    TF_NAME, TF_GUID, VARS, N_VARS, calculate, check_init, check_init, do_step, on_call,
 };
 
 #if TF_FMI_VERSION == 3

@@ -122,6 +122,10 @@ typedef struct {
     TfStatus (*exit_init)(TfInstance *inst);  /* optional; before the final calculate */
     /* One communication step from t to t+h; the core advances time. Optional. */
     TfStatus (*do_step)(TfInstance *inst, double t, double h, TfStepResult *result);
+    /* Optional: called first in every life-cycle call with the call's name without its
+     * fmi2/fmi3 prefix ("Instantiate", "EnterInitializationMode", "ExitInitializationMode",
+     * "Terminate", "FreeInstance"), so a test FMU can misbehave in any of them. */
+    void (*on_call)(const char *call);
 } TfModel;
 
 struct TfInstance {
@@ -298,6 +302,7 @@ static TfInstance *tf_alloc(const TfModel *model, const char *name, bool logging
 
 static void tf_free(TfInstance *inst) {
     if (!inst) return;
+    if (inst->model->on_call) inst->model->on_call("FreeInstance");
     tf_free_strings(inst->model, inst->v);
     free(inst->v);
     free(inst->name);
@@ -428,6 +433,7 @@ static TfStatus tf_begin_access(TfInstance *inst, const char *fn, bool is_set, s
 }
 
 static TfStatus tf_enter_init(TfInstance *inst, const char *fn) {
+    if (inst->model->on_call) inst->model->on_call("EnterInitializationMode");
     TfStatus s = tf_allowed(inst, fn, TF_M(TF_MODE_INSTANTIATED));
     if (s != TF_OK) return s;
     inst->mode = TF_MODE_INIT;
@@ -441,6 +447,7 @@ static TfStatus tf_enter_init(TfInstance *inst, const char *fn) {
 }
 
 static TfStatus tf_exit_init(TfInstance *inst, const char *fn) {
+    if (inst->model->on_call) inst->model->on_call("ExitInitializationMode");
     TfStatus s = tf_allowed(inst, fn, TF_M(TF_MODE_INIT));
     if (s != TF_OK) return s;
     s = inst->model->exit_init ? inst->model->exit_init(inst) : TF_OK;
@@ -453,6 +460,7 @@ static TfStatus tf_exit_init(TfInstance *inst, const char *fn) {
 }
 
 static TfStatus tf_terminate(TfInstance *inst, const char *fn) {
+    if (inst->model->on_call) inst->model->on_call("Terminate");
     TfStatus s = tf_allowed(inst, fn, TF_M(TF_MODE_INIT) | TF_M(TF_MODE_STEP) |
                                       TF_M(TF_MODE_TERMINATED) | TF_M(TF_MODE_ERROR));
     if (s != TF_OK) return s;

@@ -43,6 +43,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     TfInstance *inst;
     (void)fmuResourceLocation;
     (void)visible;
+    if (TF_MODEL.on_call) TF_MODEL.on_call("Instantiate");
     if (fmuType != fmi2CoSimulation) {
         if (logger)
             logger(env, name, fmi2Error, "logStatusError",

@@ -56,6 +56,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     TfInstance *inst;
     (void)resourcePath; (void)visible; (void)earlyReturnAllowed; (void)requiredIntermediateVariables;
     (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
+    if (TF_MODEL.on_call) TF_MODEL.on_call("Instantiate");
     if (!instantiationToken || strcmp(instantiationToken, TF_MODEL.token) != 0) {
         if (logMessage) {
             snprintf(msg, sizeof msg, "fmi3InstantiateCoSimulation: instantiationToken \"%s\" does not match %s's \"%s\"",
