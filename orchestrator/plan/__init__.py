@@ -14,8 +14,10 @@ state; the RTDB publishes the signal table as its catalog.
 ``build_plan`` runs the stages in this order, each appending to one list of problems:
 
     descriptions    read each component's modelDescription.xml        (here)
+    FMU files       archive safety, this platform's binary (no load)  fmi.preflight.check_fmu_file
     time base       base step, start/stop, stop tick n_end            timebase.resolve_time_base
     signal table    FMU variables, then root connectors: store, slot  signals.SignalTable
+                    (component connectors checked against the FMU's variables)
     connections     transfers with unit conversion and transformations  connections.compile_connections
     parameters      --param split by component, root start values     components.split_params
     data files      ParameterBindings read by the DataAccess layer    orchestrator.params.binding
@@ -23,8 +25,11 @@ state; the RTDB publishes the signal table as its catalog.
 """
 from __future__ import annotations
 
+import os
+
 from orchestrator.errors import ValidationError
 from orchestrator.fmi.description import FmuDescription, read_description
+from orchestrator.fmi.preflight import check_fmu_file
 from orchestrator.fmi.values import parse_value
 from orchestrator.plan.components import ParameterSources, plan_component, split_params
 from orchestrator.plan.connections import SystemUnits, compile_connections
@@ -63,12 +68,17 @@ def build_plan(system: SystemStructure, *, step: float | None = None, stop_time:
     problems: list[str] = []
     notes: list[str] = list(getattr(system, "warnings", ()) or ())
     descriptions = _read_descriptions(system, descriptions, problems)
+    for comp in system.components:  # what loading the FMU would refuse, found without loading it
+        if comp.name in descriptions and comp.source and os.path.exists(comp.source):
+            problems.extend(f"component '{comp.name}': {p}" for p in check_fmu_file(comp.source,
+                                                                                   descriptions[comp.name]))
     units = SystemUnits(system)
     tb = resolve_time_base(system, descriptions, step=step, start_time=start_time, stop_time=stop_time,
                            require_stop=require_stop, problems=problems, notes=notes)
 
     table = SignalTable()
     comp_vars = table.add_components(system, descriptions)
+    table.check_component_connectors(system, descriptions, problems)
     root = table.add_root_connectors(system, problems)
     transfers, post = compile_connections(system, table, comp_vars, root, descriptions, units, problems)
     cli_by_comp, root_values = split_params(system, params, root, table, problems)

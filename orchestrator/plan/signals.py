@@ -14,7 +14,7 @@ FMUs. The table is the one mutable piece while planning; the plan keeps only the
 """
 from __future__ import annotations
 
-from orchestrator.fmi.description import STORE_F64, STORE_I64, STORE_STR, FmuDescription, Variable
+from orchestrator.fmi.description import STORE_F64, STORE_I64, STORE_STR, FmuDescription, Variable, ssp_kind
 from orchestrator.plan.model import Signal
 from orchestrator.ssp.model import Connector, SystemStructure
 
@@ -53,6 +53,31 @@ class SignalTable:
                     self.add(f"{comp.name}.{v.name}", v.store, type=v.type, unit=v.unit, causality=v.causality,
                              owner=comp.name, variability=v.variability, description=v.description, start=v.start)
         return comp_vars
+
+    @staticmethod
+    def check_component_connectors(system: SystemStructure, descriptions: dict[str, FmuDescription],
+                                   problems: list[str]) -> None:
+        """Each component connector the SSD declares with a type must agree with the FMU's
+        variable of that name (SSP 1.0/2.0: the connector mirrors the variable): a type that
+        contradicts it is a problem, as is a declared input or output the FMU lacks."""
+        for comp in system.components:
+            d = descriptions.get(comp.name)
+            if d is None:
+                continue
+            by_name = d.by_name()
+            for k in comp.connectors:
+                var = by_name.get(k.name)
+                where = k.where or comp.where or system.file
+                if var is None:
+                    if k.kind in ("input", "output"):
+                        problems.append(f"{where}: ssd:Connector '{comp.name}.{k.name}': the FMU "
+                                        f"({d.model_identifier}) has no variable '{k.name}'; correct the "
+                                        "connector's name or remove it")
+                    continue
+                if k.type is not None and k.type != "Binary" and ssp_kind(var.type) != k.type:
+                    problems.append(f"{where}: ssd:Connector '{comp.name}.{k.name}' is declared {k.type}, but the "
+                                    f"FMU's variable '{k.name}' is {var.type}; declare it "
+                                    f"ssc:{ssp_kind(var.type)} (or fix the FMU)")
 
     def add_root_connectors(self, system: SystemStructure, problems: list[str]) -> dict[str, Connector]:
         """The root system's connectors as signals (bare names); returns {name: Connector}."""
