@@ -1,5 +1,7 @@
 """Hostile inputs: the generators of tests/hostile_cases.py (broken and malicious SSD XML
-through ``validate``, TeimOrbit files through ``data check|show``, JSON scenarios through
+through ``validate``, external SSV parameter sets and SSM mappings through ``validate``,
+modelDescription.xml inside an FMU through ``info``/``validate``, I/O mapping files through
+``io check``, TeimOrbit files through ``data check|show``, JSON scenarios through
 ``run --scenario``, MCAP recordings through ``rec info``, absurd values of ``run``'s
 options) run for a fixed number of attempts each, with fixed seeds, in this process
 (``io_clients.cli.main``) and a few in child processes; counted per target:

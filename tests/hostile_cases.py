@@ -105,6 +105,85 @@ def xml_case(rnd: random.Random, seed: bytes) -> bytes:
     return lol + seed[seed.index(b"<ssd:SystemStructureDescription"):].replace(b'name="', b'name="&i;', 1)
 
 
+def doc_case(rnd: random.Random, seed: bytes) -> bytes:
+    """Any other XML document (SSV, SSM, modelDescription.xml): mutated bytes, an attribute
+    replaced by a hostile value, deep nesting inside the root element, or entities."""
+    pick = rnd.random()
+    if pick < 0.4:
+        return mutate(rnd, seed)
+    if pick < 0.8:
+        attrs = list(re.finditer(rb'="([^"]*)"', seed))
+        m = rnd.choice(attrs)
+        value = hostile_value(rnd).replace("&", "&amp;").replace("<", "&lt;").replace('"', "&quot;")
+        return seed[:m.start(1)] + value.encode("utf-8", "surrogatepass") + seed[m.end(1):]
+    start = seed.index(b"<", seed.index(b"?>") + 2 if b"?>" in seed else 0)  # the root element
+    inside = seed.index(b">", start) + 1
+    if pick < 0.9:
+        depth = rnd.choice([100, 5000, 200000])
+        return seed[:inside] + b"<x>" * depth + seed[inside:]
+    lol = (b'<?xml version="1.0"?><!DOCTYPE l [<!ENTITY a "aaaaaaaaaa">'
+           + b"".join(b'<!ENTITY %s "%s">' % (bytes([98 + k]), (b"&" + bytes([97 + k]) + b";") * 10)
+                      for k in range(8))
+           + b']>')
+    return lol + seed[start:inside] + b"&i;" + seed[inside:]
+
+
+SSV_SEED = b"""<?xml version="1.0" encoding="UTF-8"?>
+<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="hostile">
+    <ssv:Parameters>
+        <ssv:Parameter name="gain"><ssv:Real value="2.5" unit="pct"/></ssv:Parameter>
+        <ssv:Parameter name="slope"><ssv:Real value="1.5"/></ssv:Parameter>
+    </ssv:Parameters>
+    <ssv:Units>
+        <ssc:Unit name="pct"><ssc:BaseUnit factor="0.01"/></ssc:Unit>
+    </ssv:Units>
+</ssv:ParameterSet>
+"""
+SSM_SEED = b"""<?xml version="1.0" encoding="UTF-8"?>
+<ssm:ParameterMapping xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0">
+    <ssm:MappingEntry source="gain" target="g.k"><ssc:LinearTransformation factor="4" offset="1"/></ssm:MappingEntry>
+    <ssm:MappingEntry source="slope" target="c.slope"/>
+</ssm:ParameterMapping>
+"""
+
+
+MAPPING_SEED = b"""\
+endpoints:
+  plat:
+    type: udp
+    bind: 127.0.0.1:0
+    send_to: 127.0.0.1:9
+    receive: {byte_order: big, fields: {seq: I, u: d}}
+    send: {byte_order: little, fields: {tick: q, y: d}}
+  viz: {type: zenoh}
+mappings:
+  - {signal: g.u, endpoint: plat, direction: in, field: u, scale: 0.5, stale: {timeout: 0.2, policy: hold}}
+  - {signal: "@tick", endpoint: plat, direction: out, field: tick, rate: 5}
+  - {signal: g.y, endpoint: plat, direction: out, field: y, rate: 5}
+  - {signal: g.y, endpoint: viz, direction: out, rate: 10}
+"""
+
+
+def mapping_case(rnd: random.Random, seed: bytes) -> bytes:
+    """An I/O mapping file: mutated YAML, a value replaced by a hostile one, deep nesting, or
+    the same as JSON with hostile values."""
+    pick = rnd.random()
+    if pick < 0.5:
+        return mutate(rnd, seed)
+    if pick < 0.8:
+        spots = list(re.finditer(rb": ([^,{}\n]+)", seed))
+        m = rnd.choice(spots)
+        return seed[:m.start(1)] + json.dumps(hostile_value(rnd)).encode() + seed[m.end(1):]
+    if pick < 0.9:
+        depth = rnd.choice([100, 5000, 100000])
+        return b"endpoints: " + b"[" * depth + b"]" * depth + b"\nmappings: []\n"
+    return json.dumps({"endpoints": {"p": {"type": hostile_value(rnd), "bind": hostile_value(rnd)}},
+                       "mappings": [{"signal": hostile_value(rnd), "endpoint": "p", "direction": "in",
+                                     "scale": rnd.choice([math_nan(), 1e308, -0.0])}]}).encode()
+
+
 def tir_case(rnd: random.Random, seed: bytes) -> bytes:
     """A TeimOrbit file: mutated, or a value replaced, or a table of hostile rows."""
     pick = rnd.random()
@@ -332,6 +411,38 @@ class Workbench:
         f = self.file(".json", json_case(rnd, self.scenario))
         return ["run", self.ssd, "--scenario", f, "--workers", "0", "--no-rtdb"], [f]
 
+    def validate_ssv_ssm(self, rnd):
+        """The seed system with its parameters from an external .ssv through an .ssm, one of
+        the two broken."""
+        ssv, ssm = SSV_SEED, SSM_SEED
+        if rnd.random() < 0.5:
+            ssv = doc_case(rnd, ssv)
+        else:
+            ssm = doc_case(rnd, ssm)
+        fv, fm = self.file(".ssv", ssv), self.file(".ssm", ssm)
+        binding = (f'<ssd:ParameterBindings><ssd:ParameterBinding source="{fv.name}"><ssd:ParameterMapping '
+                   f'source="{fm.name}"/></ssd:ParameterBinding></ssd:ParameterBindings>').encode()
+        at = self.ssd_bytes.index(b"<ssd:Elements>")
+        f = self.file(".ssd", self.ssd_bytes[:at] + binding + self.ssd_bytes[at:])
+        return ["validate", f], [fv, fm, f]
+
+    def model_description(self, rnd):
+        """A copy of the Gain FMU with a broken modelDescription.xml, given bare to info or validate."""
+        import zipfile
+
+        f = self.file(".fmu", b"")
+        with zipfile.ZipFile(self.folder / "Gain.fmu") as zin, zipfile.ZipFile(f, "w") as zout:
+            for info in zin.infolist():
+                data = zin.read(info)
+                if info.filename == "modelDescription.xml":
+                    data = doc_case(rnd, data)
+                zout.writestr(info.filename, data)
+        return [rnd.choice(["info", "validate"]), f], [f]
+
+    def io_check(self, rnd):
+        f = self.file(rnd.choice([".yaml", ".json"]), mapping_case(rnd, MAPPING_SEED))
+        return ["io", "check", f], [f]
+
     def rec_info(self, rnd):
         f = self.file(".mcap", mcap_case(rnd, self.mcap_bytes))
         return ["rec", "info", f, "--signals"], [f]
@@ -345,7 +456,8 @@ class Workbench:
             self._n += 1
         return ["run", self.ssd, *opts], []
 
-    TARGETS = ("validate_xml", "data_check", "run_scenario", "rec_info", "run_options")
+    TARGETS = ("validate_xml", "validate_ssv_ssm", "model_description", "io_check", "data_check", "run_scenario", "rec_info",
+               "run_options")
 
 
 def leftovers(tmpdir) -> list[str]:

@@ -175,3 +175,18 @@ def test_a_scenario_number_beyond_the_float_range_is_a_one_line_error(bench, tmp
     f.write_text('{"expect": [{"signal": "g.y", "stat": "max", "max": 1' + "0" * 400 + '}]}')
     out = _run(bench, "--scenario", f, "--workers", "0", "--no-rtdb")
     assert out.code == 2 and "beyond the floating-point range" in out.stderr, out.describe()
+
+
+@pytest.mark.parametrize("data,words", [
+    (b"endpoints: {}\nmappings: [{signal: \xe5x}]\n",  # 14 + 20 bytes before the bad one
+     "not UTF-8 text (invalid continuation byte at byte 34)"),
+    (b"endpoints: " + b"[" * 5000 + b"]" * 5000 + b"\nmappings: []\n", "brackets nested 5000 deep (at most 32)"),
+    (b"endpoints:\n" + b"".join(b" " * k + b"a:\n" for k in range(1, 3000)) + b"mappings: []\n",
+     "nested too deep to read")])
+def test_mapping_files_that_are_not_text_or_absurdly_deep_are_one_line_errors(bench, tmp_path, data, words):
+    """Found by the io_check fuzz target: a UnicodeDecodeError and a RecursionError were internal errors."""
+    f = tmp_path / "bench.yaml"
+    f.write_bytes(data)
+    out = run_cli(["io", "check", f])
+    judge(out)
+    assert out.code == 2 and words in out.stderr and str(f) in out.stderr, out.describe()

@@ -12,6 +12,31 @@ from io_clients.bridges import endpoints as E
 from io_clients.bridges.config import (Bench, MappingEntry, PSEUDO_SIGNALS, Stale, _compose, _where)
 
 
+#: deepest nesting of flow brackets ([ {) a mapping file may have; real ones have 3 or 4
+MAX_DEPTH = 32
+
+
+def _flow_depth(text: str) -> int:
+    """The deepest nesting of [ and { outside quoted strings (an upper bound is enough: it
+    only keeps the YAML reader from recursing into absurd input)."""
+    depth = deepest = 0
+    quote = None
+    for ch in text:
+        if quote:
+            if ch == quote:
+                quote = None
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth = max(0, depth - 1)
+        elif ch == "\n" and depth == 0:
+            quote = None
+    return deepest
+
+
 def load_mapping(path: str) -> Bench:
     """Read and check a mapping file; MappingError with every problem at once."""
     try:
@@ -19,7 +44,18 @@ def load_mapping(path: str) -> Bench:
             text = fh.read()
     except OSError as exc:
         raise BridgeError(f"{path}: cannot read the mapping file ({exc.strerror or exc})") from None
-    data, lines = _compose(text, path)
+    except UnicodeDecodeError as exc:
+        raise MappingError([f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the mapping file "
+                            "as UTF-8"]) from None
+    depth = _flow_depth(text)
+    if depth > MAX_DEPTH:
+        raise MappingError([f"{path}: brackets nested {depth} deep (at most {MAX_DEPTH}); a mapping file needs "
+                            "a few levels: fix the file"])
+    try:
+        data, lines = _compose(text, path)
+    except RecursionError:  # nesting by indentation beyond what the YAML reader can follow
+        raise MappingError([f"{path}: nested too deep to read; a mapping file needs a few levels: fix the "
+                            "file"]) from None
     if not isinstance(data, dict):
         raise MappingError([f"{path}:1: the mapping file must be a mapping with 'endpoints' and 'mappings'"])
     try:
