@@ -51,7 +51,7 @@ def main(argv=None) -> int:
         tmp.mkdir()
         with private_tmpdir(tmp):
             wb = Workbench(root / "work", fmus)
-            print(f"{'target':<14} {'attempts':>8} {'exit 0':>7} {'errors':>7} {'internal':>8} {'hangs':>6} "
+            print(f"{'target':<18} {'attempts':>8} {'exit 0':>7} {'errors':>7} {'internal':>8} {'hangs':>6} "
                   f"{'leaks':>6} {'max [s]':>8}")
             for target in Workbench.TARGETS:
                 c = collections.Counter()
@@ -94,10 +94,10 @@ def main(argv=None) -> int:
                                     p.unlink()
                     if bad and args.verbose:
                         print(f"  {', '.join(bad)}: {out.describe()}")
-                print(f"{target:<14} {c['attempts']:>8} {c['ok']:>7} {c['errors']:>7} {c['internal']:>8} "
+                print(f"{target:<18} {c['attempts']:>8} {c['ok']:>7} {c['errors']:>7} {c['internal']:>8} "
                       f"{c['hangs']:>6} {c['leaks']:>6} {slowest:>8.2f}")
                 totals.update(c)
-    print(f"{'total':<14} {totals['attempts']:>8} {totals['ok']:>7} {totals['errors']:>7} {totals['internal']:>8} "
+    print(f"{'total':<18} {totals['attempts']:>8} {totals['ok']:>7} {totals['errors']:>7} {totals['internal']:>8} "
           f"{totals['hangs']:>6} {totals['leaks']:>6}")
     print(f"headline: hostile inputs: internal errors = {totals['internal']}, leaks = {totals['leaks']}, "
           f"hangs = {totals['hangs']}")
