@@ -9,7 +9,11 @@ then times, as the median of repeats:
 * write:  Document -> TeimOrbit bytes
 * json read / json write of the same document
 
-    python benchmarks/dataaccess.py            # full (about 10 s)
+Then the memory a parse takes for a file of very many keys (2 million keys, 64 MB; with
+--quick 200,000 keys, 6.4 MB), in a fresh child process: the growth of its peak resident
+size (ru_maxrss) over the parse, as a multiple of the file's size (target: under 10x).
+
+    python benchmarks/dataaccess.py            # full (about 1 min)
     python benchmarks/dataaccess.py --quick    # a few seconds
 
 The last line is ``headline: parse 2000-line tir = X ms`` (target: under 20 ms).
@@ -128,6 +132,31 @@ def median_ms(fn, repeats: int) -> float:
     return statistics.median(times) * 1e3
 
 
+_MEMORY_CHILD = r"""
+import gc, resource, sys
+sys.path.insert(0, sys.argv[1])
+from orchestrator.dataaccess import parse_bytes
+keys = int(sys.argv[2])
+# 32 bytes a line, as the 64 MB file of 2 million keys that issue 15 reports
+data = ("[MODEL]\n" + "".join(f"PARAM_{k:07d} = {0.5 + k * 1e-7:.12f}\n" for k in range(keys))).encode()
+gc.collect()
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+doc = parse_bytes(data, "many.tir")
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+assert sum(1 for _ in doc.iter_attributes()) == keys
+print(len(data), (after - before) * 1024)
+"""
+
+
+def memory_of_many_keys(keys: int) -> tuple[int, int]:
+    """(file bytes, peak resident growth in bytes) of parsing a file of ``keys`` keys."""
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", _MEMORY_CHILD, str(Path(__file__).resolve().parents[1]), str(keys)],
+                         capture_output=True, text=True, check=True).stdout.split()
+    return int(out[0]), int(out[1])
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repeats (finishes in a few seconds)")
@@ -155,6 +184,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'operation':<34} {'median ms':>10} {'MB/s':>8}")
     for name, ms, size in results:
         print(f"{name:<34} {ms:>10.2f} {size / ms / 1e3:>8.1f}")
+    keys = 200_000 if args.quick else 2_000_000
+    size, growth = memory_of_many_keys(keys)
+    print(f"memory: parse of a {size / 1e6:.1f} MB file of {keys} keys: peak resident growth {growth / 1e6:.0f} MB "
+          f"= {growth / size:.1f}x the file (target under 10x)")
     print(f"headline: parse {n_lines}-line tir = {results[0][1]:.1f} ms")
     return 0
 

@@ -23,8 +23,11 @@ from __future__ import annotations
 import math
 from typing import Any, Iterator, Literal, Optional, Union
 
+import dataclasses
+
 from pydantic import (BaseModel, ConfigDict, Field, StrictFloat, StrictInt, StrictStr,
                       ValidationInfo, field_validator, model_validator)
+from pydantic.dataclasses import dataclass as _pydantic_dataclass
 
 from .syntax import header_comment_fields
 
@@ -35,6 +38,10 @@ __all__ = ["Scalar", "Attribute", "AttributeLayout", "Table", "SubBlock", "Block
 Scalar = Union[StrictInt, StrictFloat, StrictStr]
 
 _FROZEN = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+# Attributes are by far the most numerous objects of a document (a 64 MB file holds about 2
+# million): frozen slotted dataclasses (validated by pydantic all the same) take about a
+# tenth of a BaseModel's memory (no instance dict, no fields-set).
+_COMPACT = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 # Characters a block, sub-block or key name may not contain (they delimit the syntax).
 _NAME_FORBIDDEN = frozenset("[]{}()$!='\"\r\n")
@@ -90,10 +97,9 @@ def _blank(s: str, what: str) -> str:
     return s
 
 
-class AttributeLayout(BaseModel):
+@_pydantic_dataclass(frozen=True, slots=True, config=_COMPACT)
+class AttributeLayout:
     """Whitespace of one ``KEY = value $comment`` line, so it can be written back as it was."""
-
-    model_config = _FROZEN
 
     indent: str = Field("", description="blanks before the key")
     sep: str = Field(" = ", description="from the end of the key to the value: blanks, '=', blanks")
@@ -112,16 +118,16 @@ class AttributeLayout(BaseModel):
         return self
 
 
-class Attribute(BaseModel):
+@_pydantic_dataclass(frozen=True, slots=True, config=_COMPACT)
+class Attribute:
     """``KEY = value`` with an optional trailing comment.
 
     ``value`` is an int (``500``), a float (``4.0652e+005``) or a string (``'mm'``).
     ``raw`` is the value's text in the file (quotes and unit suffix included); the writer
     uses it while it still reads back as ``value``. ``unit_suffix`` is a unit letter
     glued to a number: ``2D`` is 2 degrees (Adams notation), ``value`` then is ``2``.
+    ``leading`` is read-only like every other field (the reader shares one empty list).
     """
-
-    model_config = _FROZEN
 
     key: str
     value: Scalar
@@ -510,8 +516,7 @@ class Document(BaseModel):
         b, s, a = self.resolve(*path)
         if a is None:
             raise KeyError(f"{'.'.join(_split(tuple(path)))!r} is not an attribute")
-        new_a = Attribute.model_validate({**a.__dict__, "value": value, "unit_suffix": (
-            a.unit_suffix if not isinstance(value, str) else None)})
+        new_a = dataclasses.replace(a, value=value, unit_suffix=a.unit_suffix if not isinstance(value, str) else None)
         scope = s if s is not None else b
         new_scope = scope.model_copy(update={"attributes": [new_a if x is a else x for x in scope.attributes]})
         if s is not None:
@@ -528,7 +533,7 @@ class Document(BaseModel):
             return t.model_copy(update={"header": None, "row_lines": None})
 
         def norm_attr(a: Attribute) -> Attribute:
-            return a.model_copy(update={"raw": None, "layout": None})
+            return dataclasses.replace(a, raw=None, layout=None)
 
         blocks = []
         for b in self.blocks:
@@ -548,3 +553,33 @@ def _split(path: tuple) -> list[str]:
     if not parts or any(not p for p in parts):
         raise KeyError(f"bad path {'.'.join(map(str, path))!r}")
     return parts
+
+
+# ---- trusted construction (the reader's, of what it has just checked) -------------------------------------------
+_NO_LINES: list[str] = []  # shared by every attribute without leading lines: never mutated
+_layouts: dict[tuple, AttributeLayout] = {}
+
+
+def trusted_layout(indent: str, sep: str, pad: str, marker: str, eol: str) -> AttributeLayout:
+    """One shared AttributeLayout per distinct whitespace (most lines of a file look alike)."""
+    key = (indent, sep, pad, marker, eol)
+    lay = _layouts.get(key)
+    if lay is None:
+        if len(_layouts) > 4096:
+            _layouts.clear()
+        lay = _layouts[key] = _build(AttributeLayout, indent=indent, sep=sep, pad=pad, marker=marker, eol=eol)
+    return lay
+
+
+def trusted_attribute(key: str, value: Scalar, raw: Optional[str], unit_suffix: Optional[str],
+                      comment: Optional[str], leading: list[str], layout: AttributeLayout) -> Attribute:
+    """An Attribute built without re-running the checks the reader's grammar already made."""
+    return _build(Attribute, key=key, value=value, raw=raw, unit_suffix=unit_suffix, comment=comment,
+                  leading=leading or _NO_LINES, layout=layout)
+
+
+def _build(cls, **fields):
+    obj = object.__new__(cls)
+    for name, value in fields.items():
+        object.__setattr__(obj, name, value)
+    return obj

@@ -25,7 +25,7 @@ import re
 from typing import Optional
 
 from .errors import TeimOrbitError
-from .model import Document
+from .model import Document, trusted_attribute, trusted_layout
 from .syntax import (ATTR_RE, BLANKS, BLOCK_RE, NUMROW_RE, ROW_START, SUB_RE, THEAD_RE, SyntaxProblem,
                      diagnose_attribute, diagnose_header, header_comment_fields, parse_row, parse_table_header,
                      to_number)
@@ -47,38 +47,59 @@ def decode(data: bytes) -> tuple[str, str, bool]:
 
 
 def parse_bytes(data: bytes, source: str = "<bytes>") -> Document:
+    if data.isascii():  # the common case: read line by line from the bytes, never a copy of all the text
+        return _parse_lines(*_split_lines(data, source), source, encoding="utf-8", bom=False)
     text, encoding, bom = decode(data)
     return parse_text(text, source, encoding=encoding, bom=bom)
 
 
-def _split_lines(text: str, source: str) -> tuple[list[str], str, bool]:
-    nl_at = text.find("\n")
-    if nl_at < 0 and "\r" in text:
+def _split_lines(text, source: str):
+    """(lines, newline, final newline) of ``text`` (str, or ASCII bytes): ``lines`` an
+    iterator over the lines as str without their line ends (no list of them all: a 64 MB
+    file has millions), raising TeimOrbitError at a CR inside a line of a LF or CRLF file."""
+    binary = isinstance(text, bytes)
+    LF, CR = (b"\n", b"\r") if binary else ("\n", "\r")
+    nl_at = text.find(LF)
+    if nl_at < 0 and CR in text:
         newline = "\r"
-        lines = text.split("\r")
     else:
-        newline = "\r\n" if nl_at > 0 and text[nl_at - 1] == "\r" else "\n"
-        lines = text.split("\n")
-        if "\r" in text:
-            for i, line in enumerate(lines):
+        newline = "\r\n" if nl_at > 0 and text[nl_at - 1:nl_at] == CR else "\n"
+    sep = CR if newline == "\r" else LF
+    final_newline = text.endswith(sep) or not text
+    end = len(text) - 1 if text.endswith(sep) else len(text)
+    check_cr = sep == LF and CR in text
+
+    def lines():  # the pieces of text[:end] between separators, as str.split gives them
+        if not text:
+            return
+        start, lineno = 0, 0
+        while True:
+            stop = text.find(sep, start, end)
+            line = text[start:end if stop < 0 else stop]
+            if binary:
+                line = line.decode("ascii")
+            lineno += 1
+            if check_cr:
                 if line.endswith("\r"):
-                    line = lines[i] = line[:-1]
+                    line = line[:-1]
                 if "\r" in line:
-                    raise TeimOrbitError(source, i + 1, line.index("\r") + 1,
+                    raise TeimOrbitError(source, lineno, line.index("\r") + 1,
                                          "unexpected carriage return (CR) inside the line")
-    final_newline = True
-    if lines and lines[-1] == "":
-        lines.pop()
-    elif lines:
-        final_newline = False
-    return lines, newline, final_newline
+            yield line
+            if stop < 0:
+                return
+            start = stop + 1
+    return lines(), newline, final_newline
 
 
 def parse_text(text: str, source: str = "<string>", *, encoding: str = "utf-8", bom: bool = False) -> Document:
     """Parse TeimOrbit text. Raises TeimOrbitError('file:line:column: ...')."""
     if text.startswith("\ufeff"):
         text, bom = text[1:], True
-    lines, newline, final_newline = _split_lines(text, source)
+    return _parse_lines(*_split_lines(text, source), source, encoding=encoding, bom=bom)
+
+
+def _parse_lines(lines, newline: str, final_newline: bool, source: str, *, encoding: str, bom: bool) -> Document:
     blocks: list[dict] = []
     pending: list[str] = []
     block: Optional[dict] = None
@@ -193,10 +214,8 @@ def parse_text(text: str, source: str = "<string>", *, encoding: str = "utf-8", 
             else:
                 value = to_number(num, m.start(6))
                 raw = num if suffix is None else num + suffix
-            scope["attributes"].append({
-                "key": key, "value": value, "raw": raw, "unit_suffix": suffix,
-                "comment": ctext, "leading": pending,
-                "layout": {"indent": indent, "sep": sep, "pad": pad, "marker": marker or "$", "eol": eol or ""}})
+            scope["attributes"].append(trusted_attribute(
+                key, value, raw, suffix, ctext, pending, trusted_layout(indent, sep, pad, marker or "$", eol or "")))
             pending = []
             table = None
     except SyntaxProblem as p:
@@ -240,13 +259,13 @@ def _file_type(blocks: list[dict], source: str) -> Optional[str]:
     for b in blocks:
         if b["name"].upper() == "MDI_HEADER":
             for a in b["attributes"]:
-                if a["key"].upper() == "FILE_TYPE" and isinstance(a["value"], str) and a["value"].strip():
-                    return a["value"].strip().lower()
+                if a.key.upper() == "FILE_TYPE" and isinstance(a.value, str) and a.value.strip():
+                    return a.value.strip().lower()
     if blocks:
         lines = list(blocks[0]["leading"])
         if blocks[0]["name"].upper() == "MDI_HEADER":
             for a in blocks[0]["attributes"]:
-                lines.extend(a["leading"])
+                lines.extend(a.leading)
         ft = header_comment_fields(lines).get("FILE_TYPE")
         if ft:
             return ft.lower()
