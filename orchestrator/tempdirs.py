@@ -1,7 +1,7 @@
 """rtcosim's private temporary folders and files, and the reclaim of those a killed run left.
 
 Every folder (``rtcosim-run-``, ``rtcosim-ssp-``, ``rtcosim-fmu-``) and every staged output
-(``.rtcosim-*.part`` beside its target) carries the pid of the process that made it:
+(``.rtcosim-<pid>-*`` beside its target, mostly ``.part``) carries the pid of the process that made it:
 ``<prefix><pid>-<random>``. A process that ends normally removes its own; one killed by
 ``kill -9`` or by a crashing FMU (``--workers 0``) cannot, so the next process that makes one
 of the same kind first removes those whose maker is gone (:func:`reclaim_stale`), as
@@ -30,7 +30,7 @@ __all__ = ["make_dir", "make_part_file", "reclaim_stale", "FOLDER_PREFIXES"]
 #: The kinds of temporary folders rtcosim makes under the system temp folder.
 FOLDER_PREFIXES = ("rtcosim-run-", "rtcosim-ssp-", "rtcosim-fmu-")
 _FOLDER_RE = re.compile(r"^rtcosim-(?:run|ssp|fmu)-(\d+)-")
-_PART_RE = re.compile(r"^\.rtcosim-(\d+)-.*\.part$")
+_PART_RE = re.compile(r"^\.rtcosim-(\d+)-")
 
 _lock = threading.Lock()
 _reclaimed: set[tuple[str, str]] = set()  # (folder, kind) already reclaimed by this process
@@ -95,8 +95,7 @@ def make_dir(prefix: str, *, dir: str | None = None) -> str:
 def make_part_file(folder: str, suffix: str) -> tuple[int, str]:
     """``(fd, path)`` of a new staged output ``<folder>/.rtcosim-<pid>-<random><suffix>``
     (``mkstemp``: mode 0600, created exclusively), after reclaiming the stale ones of dead
-    processes in that folder once per process. ``suffix`` must end in ``.part``."""
-    if not suffix.endswith(".part"):
-        raise ValueError("a staged output's suffix ends in '.part'")
+    processes in that folder once per process. ``suffix``: usually ``.part`` (``.png`` where
+    a library picks the format by the name)."""
     _reclaim_once(os.path.abspath(folder), parts=True)
     return tempfile.mkstemp(dir=folder, prefix=f".rtcosim-{os.getpid()}-", suffix=suffix)

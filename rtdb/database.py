@@ -38,10 +38,12 @@ memory, so every run has one tick source.
 from __future__ import annotations
 
 import atexit
+import ctypes
 import errno
 import fcntl
 import mmap
 import os
+import platform
 import re
 import stat
 import struct
@@ -127,6 +129,33 @@ def list_systems() -> list[str]:
     return out
 
 
+_ENDED = frozenset(code for code, name in enumerate(L.STATE_NAMES) if name in ("stopped", "failed"))
+_SYS_FUTEX = {"x86_64": 202, "amd64": 202, "aarch64": 98, "arm64": 98}.get(platform.machine().lower())
+_libc = None
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+def _futex_wait(addr: int, expected: int, timeout_s: float) -> None:
+    """FUTEX_WAIT (shared: the word is in a file mapping other processes write) on the 32-bit
+    word at ``addr`` while it holds ``expected``, for at most ``timeout_s``; a plain sleep
+    where this machine has no known futex system call number."""
+    global _libc
+    if _SYS_FUTEX is None:
+        time.sleep(min(timeout_s, 0.001))
+        return
+    if _libc is None:
+        _libc = ctypes.CDLL(None, use_errno=True)
+        _libc.syscall.restype = ctypes.c_long
+    sec = int(timeout_s)
+    ts = _Timespec(sec, int((timeout_s - sec) * 1e9))
+    expected = expected - (1 << 32) if expected >= 1 << 31 else expected  # as the C int the kernel compares
+    _libc.syscall(ctypes.c_long(_SYS_FUTEX), ctypes.c_void_p(addr), ctypes.c_int(0), ctypes.c_int(expected),
+                  ctypes.byref(ts), None, ctypes.c_int(0))
+
+
 def process_alive(pid: int) -> bool:
     """Whether process ``pid`` exists (also when it belongs to another user)."""
     if pid <= 0:
@@ -201,7 +230,7 @@ class Database:
         self.history = np.ndarray((int(h["history_cap"]), words), np.int64, mm, int(h["history_off"]))
         self._slots = {(s.store, s.slot): s for s in reversed(self.catalog.signals) if s.published}
         base = np.frombuffer(mm, dtype=np.uint8, count=1)
-        self._base_addr = base.ctypes.data  # addresses for the compiled loop (owner only)
+        self._base_addr = base.ctypes.data  # addresses for the compiled loop, and the futex clients sleep on
         del base
 
     # ---- addresses of live words, for the C engine ---------------------------------------
@@ -239,6 +268,29 @@ class Database:
 
     def read(self, name: str):
         return self.snapshot()[name]
+
+    def wait_for_tick(self, after: int, timeout: float = 1.0) -> int:
+        """Block until a tick later than ``after`` is published (snapshot and history row),
+        the run has ended, or ``timeout`` seconds passed; returns the last published tick.
+        The caller sleeps in the kernel (a futex on ``seq``, woken by the engine after each
+        publication), never polling or spinning, so a watching client costs the run
+        nothing between ticks. Each sleep is bounded (50 ms), which also bounds the delay
+        when a wake-up is lost to the race between setting the flag and the engine's check."""
+        h = self._live()
+        deadline = time.monotonic() + max(0.0, timeout)
+        seq_addr = self._base_addr + L.HEADER.fields["seq"][1]
+        while True:
+            seq = int(h["seq"])
+            tick = int(h["snap_tick"])
+            if (tick > after and not seq & 1) or int(h["run_state"]) in _ENDED:
+                return tick
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return tick
+            h["seq_waiters"] = 1
+            if int(h["seq"]) != seq:  # published meanwhile: look again before sleeping
+                continue
+            _futex_wait(seq_addr, seq & 0xFFFFFFFF, min(remaining, 0.05))
 
     def history_since(self, next_row: int, max_rows: int | None = None):
         """Rows of every published tick from row index ``next_row`` on (a lossless feed for

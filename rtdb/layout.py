@@ -65,7 +65,7 @@ HEADER = np.dtype([
     ("stats_off", "<i8"),
     # live words (each on its own 64-byte line to avoid false sharing)
     ("_pad0", "S8"),
-    ("seq", "<u8"), ("snap_tick", "<i8"), ("snap_time", "<f8"), ("_pad1", "S40"),
+    ("seq", "<u8"), ("snap_tick", "<i8"), ("snap_time", "<f8"), ("seq_waiters", "<i4"), ("_pad1", "S36"),
     ("attention", "<i4"), ("run_state", "<i4"), ("_pad2", "S56"),
     ("queue_head", "<u8"), ("queue_tail", "<u8"), ("_pad3", "S48"),
     ("event_head", "<u8"), ("_pad4", "S56"),

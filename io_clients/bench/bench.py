@@ -407,6 +407,7 @@ class Bench:
         self._end = None
         self._done = threading.Event()
         self._lock = threading.Lock()
+        self._fed = threading.Condition()  # notified whenever rows reach the trace
         self._recordings: list[Recording] = []
         self._all_recordings: list[str] = []
         self._held = False
@@ -476,7 +477,9 @@ class Bench:
                 if self._stop_poll.is_set() or (db.state in ("stopped", "failed") and
                                                 next_row >= int(db.header["history_head"])):
                     break
-                time.sleep(0.002)
+                # sleep in the kernel until the next tick is published (no polling); the
+                # bound lets events of a held run and the stop request through
+                db.wait_for_tick(int(db.header["snap_tick"]), timeout=0.01)
         except Exception as exc:  # noqa: BLE001 - the database went away: the bench says so on its next call
             self._error = exc
         finally:
@@ -485,6 +488,8 @@ class Bench:
     # ------------------------------------------------------------------ feed (run thread)
     def _rows(self, ticks, f64, i64):
         self._store.add(ticks, f64, i64)
+        with self._fed:  # wakes a test thread blocked in _await_tick
+            self._fed.notify_all()
         with self._lock:
             recs = list(self._recordings)
         for r in recs:
@@ -703,7 +708,9 @@ class Bench:
             if time.monotonic() > deadline:
                 raise BenchError(f"bench '{self.name}': tick {target} not reached within {wall_timeout:.0f} s of "
                                  f"wall time (at tick {db.tick}); the system is {db.state}")
-            time.sleep(_POLL_S)
+            with self._fed:  # blocked until the feed brings rows (bounded: the commit may come first)
+                if self._store.last_tick < target - 1 or db.tick < target:
+                    self._fed.wait(_POLL_S)
 
     def _ticks(self, seconds: float, what: str) -> int:
         h = self.catalog.base_step

@@ -209,6 +209,10 @@ class TickLoop:
                                    _ptr("uint64_t *", seq_addr), _ptr("int64_t *", tick_addr),
                                    _ptr("double *", time_addr))
 
+    def set_publish_waiters(self, waiters_addr: int) -> None:
+        """Wake the clients that sleep on the RTDB's seq after each publication (the word they set)."""
+        self._lib.tl_set_publish_waiters(self._e, _ptr("int32_t *", waiters_addr))
+
     def set_history(self, rows_addr: int, cap: int, words: int, head_addr: int) -> None:
         """Also append every published tick to the RTDB's history ring."""
         self._lib.tl_set_history(self._e, _ptr("int64_t *", rows_addr), cap, words, _ptr("uint64_t *", head_addr))

@@ -20,5 +20,6 @@ def attach_loop_to_rtdb(engine: Engine, db) -> None:
                               db.section_addr("snap_forced_f64_off"), db.section_addr("snap_forced_i64_off"))
     engine.loop.set_history(db.history.ctypes.data, db.history.shape[0], db.history.shape[1],
                             db.addr("history_head"))
+    engine.loop.set_publish_waiters(db.addr("seq_waiters"))
     engine.loop.set_stats(db.stats_rows.ctypes.data, db.addr("ticks_done"), db.addr("deadline_misses"))
     engine.loop.publish(engine.tick)  # clients see the initial values at once

@@ -133,6 +133,7 @@ struct tl_engine {
     double *pub_f64;
     int64_t *pub_i64;
     volatile uint64_t *pub_seq;
+    volatile int32_t *pub_waiters; /* a client sleeps on the futex of seq's low word: wake it */
     volatile int64_t *pub_tick;
     volatile double *pub_time;
     int64_t n_pub_f64, n_pub_i64;
@@ -730,6 +731,17 @@ static inline bool due(const engine_t *e, const slave_t *s, int64_t n) {
     return n % s->k == 0 && n + s->k <= e->n_end && !s->ended;
 }
 
+/* Wake the clients that sleep until the next publication (rtdb Database.wait_for_tick):
+ * they set *pub_waiters and FUTEX_WAIT on the low 32 bits of seq. Costs one load per tick
+ * while nobody waits; the flag is cleared here and set again by each waiter, which also
+ * bounds its sleep, so a wake-up lost to the race between the two is a short delay. */
+static inline void wake_readers(engine_t *e) {
+    if (e->pub_waiters && __atomic_load_n(e->pub_waiters, __ATOMIC_SEQ_CST)) {
+        __atomic_store_n(e->pub_waiters, 0, __ATOMIC_RELAXED);
+        syscall(SYS_futex, (int32_t *)e->pub_seq, FUTEX_WAKE, INT32_MAX, NULL, NULL, 0);
+    }
+}
+
 /* The snapshot of tick n: committed outputs of n plus the inputs fed at n. */
 /* Publish tick n's store as the RTDB snapshot only (no history row, no recording). */
 void tl_publish(engine_t *e, int64_t n) {
@@ -744,6 +756,7 @@ void tl_publish(engine_t *e, int64_t n) {
         *e->pub_tick = n;
         *e->pub_time = e->t0 + (double)n * e->h;
         __atomic_store_n(e->pub_seq, seq + 2, __ATOMIC_RELEASE); /* even: consistent */
+        if (!e->hist) wake_readers(e); /* with a history ring: after its row (tl_snapshot) */
     }
 }
 
@@ -765,6 +778,7 @@ void tl_snapshot(engine_t *e, int64_t n) {
         memcpy(row + 1, e->f64, (size_t)e->n_pub_f64 * sizeof(double));
         memcpy(row + 1 + nf, e->i64, (size_t)e->n_pub_i64 * sizeof(int64_t));
         __atomic_store_n(e->hist_head, k + 1, __ATOMIC_RELEASE);
+        wake_readers(e);
     }
 }
 
@@ -787,6 +801,8 @@ void tl_set_publisher(engine_t *e, double *f64, int64_t *i64, int64_t n_f64, int
     e->pub_tick = tick;
     e->pub_time = time;
 }
+
+void tl_set_publish_waiters(engine_t *e, int32_t *waiters) { e->pub_waiters = waiters; }
 
 void tl_set_stats(engine_t *e, tl_stats_row_t *rows, int64_t *ticks_done, int64_t *misses) {
     e->stats = rows;

@@ -175,6 +175,9 @@ int64_t tl_rec_take(tl_engine_t *e);
 void tl_set_publisher(tl_engine_t *e, double *f64, int64_t *i64, int64_t n_f64, int64_t n_i64,
                       uint8_t *forced_f64, uint8_t *forced_i64, uint64_t *seq, int64_t *tick, double *time);
 void tl_set_history(tl_engine_t *e, int64_t *rows, int64_t cap, int64_t words, uint64_t *head);
+/* The RTDB's seq_waiters word: set by a client that sleeps on the futex of seq's low 32 bits
+ * until the next publication; the loop wakes it after the snapshot (and history row). */
+void tl_set_publish_waiters(tl_engine_t *e, int32_t *waiters);
 void tl_set_stats(tl_engine_t *e, tl_stats_row_t *rows, int64_t *ticks_done, int64_t *misses);
 
 /* The tick boundary (see tickloop.c) and the runs. */
