@@ -310,3 +310,29 @@ def test_a_damaged_write_queue_is_dropped_not_followed():
         assert db.take_writes() == [] and int(db.header["queue_dropped"]) == 2
     finally:
         db.close()
+
+
+@pytest.mark.parametrize("workers", ["0", "1"])
+def test_wait_for_tick_blocks_until_the_next_publication_and_never_spins(live, workers):
+    """A client following the run sleeps in the kernel: it gets every new tick as it is
+    published, and while the run is held it uses (almost) no CPU until its timeout."""
+    proc, db = live("--workers", workers)
+    db.wait_state("running", timeout=20)
+    last = db.snapshot().tick
+    got = []
+    for _ in range(50):
+        tick = db.wait_for_tick(last, timeout=5.0)
+        assert tick > last  # returned because a later tick was published, not by the timeout
+        assert db.snapshot().tick >= tick
+        got.append(tick)
+        last = tick
+    assert got == sorted(got) and got[-1] - got[0] < 50 * 20  # one publication at a time, at 1 ms ticks
+    db.pause()
+    db.wait_state("paused", timeout=10)
+    held = db.snapshot().tick
+    cpu0, wall0 = time.process_time(), time.monotonic()
+    assert db.wait_for_tick(held, timeout=1.0) == held  # nothing new while held: back at the timeout
+    assert time.monotonic() - wall0 >= 0.95
+    assert time.process_time() - cpu0 < 0.1  # slept: a poll or a spin would have burnt the second
+    db.resume()
+    assert db.wait_for_tick(held, timeout=5.0) > held
