@@ -58,6 +58,9 @@ class RunOptions:
     profiles: tuple = ()  # input profiles (scenario, replay): (signal name, positions in ticks, values, hold[, force])
     fmi_trace: tuple[str, ...] = ()  # components whose FMI calls are traced ('*': all)
     fmi_trace_file: str | None = None  # where the trace goes (None: stderr)
+    # how components are spread over workers: 'auto' (the previous run's step costs, else by
+    # rate), 'rate', or 'measure' (step every FMU in a throw-away process first: asked for only)
+    balance: str = "auto"
 
 
 class Observer:
@@ -186,10 +189,10 @@ def check_run_outputs(plan: SystemPlan, outputs: dict, *, inputs: dict | None = 
 
 
 def load_plan(path: str, *, stop_time=None, step=None, start_time=None, params=None,
-              require_stop: bool = True) -> SystemPlan:
+              require_stop: bool = True, allow_external: bool = False) -> SystemPlan:
     from orchestrator.ssp import load_system
 
-    system = load_system(path)
+    system = load_system(path, allow_external=allow_external)
     return build_plan(system, step=step, stop_time=stop_time, start_time=start_time, params=params,
                       require_stop=require_stop)
 
@@ -236,6 +239,10 @@ def run_plan(plan: SystemPlan, options: RunOptions = RunOptions(), *, on_chunk=N
         else:
             end, wall, notes, feeder, strings, engine = _run_here(plan, options, db, observers, started, on_chunk)
         result = _result(plan, db, end, wall, feeder, csv, notes, strings)
+        if options.workers:
+            from orchestrator.engine.costs import remember_costs
+
+            remember_costs(plan, db.stats_rows)  # balances the next run without stepping any FMU outside it
         _end_observers(started, end, result.stats, errors)
         db.header["run_state"] = L.STOPPED
     except _Terminate:

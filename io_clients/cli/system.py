@@ -58,7 +58,7 @@ def _cmd_build(args) -> int:
 def _cmd_info(args) -> int:
     from orchestrator.api import load_plan
 
-    plan = load_plan(args.system, step=args.step, require_stop=False)
+    plan = load_plan(args.system, step=args.step, require_stop=False, allow_external=args.allow_external)
     sysm = plan.system
     if sysm.ssp_version == "fmu":  # a bare FMU: a system of one component made on the fly
         d = plan.components[0].description
@@ -96,7 +96,8 @@ def _cmd_info(args) -> int:
 def _cmd_validate(args) -> int:
     from orchestrator.api import load_plan
 
-    plan = load_plan(args.system, step=args.step, params=_params(args.param), require_stop=False)
+    plan = load_plan(args.system, step=args.step, params=_params(args.param), require_stop=False,
+                     allow_external=args.allow_external)
     for note in plan.notes:
         print(f"note: {note}")
     print(f"{args.system}: valid ({len(plan.components)} components, {len(plan.signals)} signals)")
@@ -131,8 +132,10 @@ def _cmd_run(args) -> int:
                          signals=tuple(args.signals or ()), every=args.every, realtime=args.realtime, rtf=args.rtf,
                          on_overrun=args.on_overrun, rtdb=not args.no_rtdb, name=args.name, workers=args.workers,
                          cpus=_cpus(args.cpus), watchdog=args.watchdog, rt_priority=args.rt_priority,
-                         fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file)
-    plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params)
+                         fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file,
+                         balance=args.balance)
+    plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params,
+                     allow_external=args.allow_external)
     if args.input:
         from dataclasses import replace
 
@@ -143,7 +146,8 @@ def _cmd_run(args) -> int:
                  if name not in params and name.partition(".")[2] not in params}
         if start:  # each driven input starts (in initialization) from the file's value at the start time
             options = replace(options, params={**options.params, **start})
-            plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params)
+            plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params,
+                     allow_external=args.allow_external)
         options = replace(options, profiles=tuple(options.profiles) + tuple(profiles))
     observers, checks = [], []
     if scenario is not None:
@@ -289,12 +293,16 @@ def register(sub) -> None:
     p.add_argument("system")
     p.add_argument("--step", type=float, help="base communication step [s]")
     p.add_argument("--all", action="store_true", help="also list parameters")
+    p.add_argument("--allow-external", action="store_true",
+                   help="let a package (.ssp) reference files outside itself (absolute paths, file:, '../')")
     p.set_defaults(handler=_cmd_info)
 
     p = sub.add_parser("validate", help="report every problem of a system description at once")
     p.add_argument("system")
     p.add_argument("--step", type=float)
     p.add_argument("--param", action="append", metavar="COMP.VAR=VALUE")
+    p.add_argument("--allow-external", action="store_true",
+                   help="let a package (.ssp) reference files outside itself (absolute paths, file:, '../')")
     p.set_defaults(handler=_cmd_validate)
 
     p = sub.add_parser("run", help="run a system")
@@ -305,6 +313,8 @@ def register(sub) -> None:
                         "(rtcosim stop, Ctrl-C)")
     p.add_argument("--step", type=float, help="base communication step [s]")
     p.add_argument("--param", action="append", metavar="COMP.VAR=VALUE", help="set a parameter (wins over the file)")
+    p.add_argument("--allow-external", action="store_true",
+                   help="let a package (.ssp) reference files outside itself (absolute paths, file:, '../')")
     p.add_argument("--start-values", nargs="+", action="extend", metavar="NAME=VALUE",
                    help="start values and parameters, like --param (fmpy's option; for a bare FMU the variable "
                         "names alone)")
@@ -344,6 +354,10 @@ def register(sub) -> None:
     p.add_argument("--rt-priority", type=int, default=0, metavar="P",
                    help="run the workers SCHED_FIFO at priority P (1..99) with locked memory (needs the right "
                         "to; says so when it is refused)")
+    p.add_argument("--balance", choices=("auto", "rate", "measure"), default="auto",
+                   help="spread components over workers by the previous run's step costs, else by rate (auto, "
+                        "default), by rate alone, or by costs measured first in a throw-away process (measure: "
+                        "steps every FMU outside the run, do not use with FMUs that drive hardware)")
     p.add_argument("--watchdog", type=float, default=10.0, metavar="S",
                    help="with --workers: an FMU step longer than S seconds counts as hung (default 10)")
     p.add_argument("--fmi-trace", action="append", metavar="COMP",
