@@ -16,10 +16,10 @@ import os
 
 import numpy as np
 
-from orchestrator.fmi.description import STORE_F64, STORE_I64
+from orchestrator.fmi.description import STORE_F64, STORE_I64, STORE_STR
 from orchestrator.outputs import AtomicOutput
 from orchestrator.plan import Signal, SystemPlan
-from rtdb.codec import format_time
+from rtdb.codec import STR_WORDS, decode_str, format_time
 
 __all__ = ["TickRecorder", "CsvResult", "select_signals"]
 
@@ -29,7 +29,7 @@ def select_signals(plan: SystemPlan, patterns: list[str] | None = None, *, param
     system connector (and parameters when asked)."""
     chosen = []
     for s in plan.signals:
-        if s.store not in (STORE_F64, STORE_I64):
+        if s.store not in (STORE_F64, STORE_I64, STORE_STR):
             continue
         if patterns:
             if any(fnmatch.fnmatchcase(s.name, p) for p in patterns):
@@ -37,6 +37,12 @@ def select_signals(plan: SystemPlan, patterns: list[str] | None = None, *, param
         elif parameters or s.causality in ("input", "output", "system_input", "system_output"):
             chosen.append(s)
     return chosen
+
+
+def _csv_cell(text: str) -> str:
+    if text and not any(c in text for c in ',"\r\n') and text.strip() == text:
+        return text
+    return '"' + text.replace('"', '""') + '"'
 
 
 class TickRecorder:
@@ -75,6 +81,7 @@ class CsvResult:
         self._fh.write(header.getvalue())
         self._f_cols = [(i, s.slot) for i, s in enumerate(signals) if s.store == STORE_F64]
         self._i_cols = [(i, s.slot, s.type) for i, s in enumerate(signals) if s.store == STORE_I64]
+        self._s_cols = [(i, s.slot) for i, s in enumerate(signals) if s.store == STORE_STR]
         self.rows = 0
 
     def write(self, ticks: np.ndarray, f64: np.ndarray, i64: np.ndarray) -> None:
@@ -90,6 +97,8 @@ class CsvResult:
             for i, slot, typ in self._i_cols:
                 v = int(irow[slot])
                 cells[i] = str(v + 2**64 if (typ == "UInt64" and v < 0) else v)
+            for i, slot in self._s_cols:  # text, quoted as CSV needs (commas, quotes, line breaks)
+                cells[i] = _csv_cell(decode_str(irow[slot:slot + STR_WORDS]))
             t = format_time(t0, h, n)  # t0 + n*h from the tick count, exact (no float noise)
             out.append(t + "," + ",".join(cells) if cells else t)
         if out:

@@ -4,7 +4,8 @@ signal, as plain frozen data.
 The run writes it once, as JSON, into the database (``Catalog.to_json``); every client
 reads it back (``Catalog.from_json``) and never needs the system file or the FMUs to
 make sense of what it sees. ``SignalInfo`` says where a signal lives in the stores
-(``store``: 0 float64, 1 int64, 2 String, which is not published; ``slot``: its index)
+(``store``: 0 float64, 1 int64, 2 String, which takes rtdb.codec.STR_WORDS words of the
+int64 store from ``slot`` on; ``slot``: its index)
 and what it is; ``ComponentInfo`` carries the FMU provenance a recorder or a GUI shows
 (GUID, hash, rate, worker).
 """
@@ -38,8 +39,8 @@ class SignalInfo:
 
     @property
     def published(self) -> bool:
-        """Whether its value is in the snapshots and history (String values are not)."""
-        return self.store in (STORE_F64, STORE_I64)
+        """Whether its value is in the snapshots and history (every store of this version)."""
+        return self.store in (STORE_F64, STORE_I64, STORE_STR)
 
     @property
     def component(self) -> str:

@@ -4,6 +4,14 @@ A published signal lives in one 8-byte word: a float64 (store 0: Float32/Float64
 or an int64 (store 1: every integer type, Boolean, Enumeration). UInt64 values above
 2**63 - 1 are stored wrapped (two's complement); that wrap is written here once.
 
+A String (store 2) lives in ``STR_WORDS`` consecutive words of the int64 store, from its
+slot on: its UTF-8 bytes, NUL-terminated and zero-filled, so at most ``STR_MAX_BYTES``
+(255) bytes. A longer value, or one holding a NUL character, is refused with a
+one-line error (never cut short). The forced flag of a String is its first word's.
+
+    encode_str(sig, text)             text -> STR_WORDS int64 words (refuses over-long text)
+    decode_str(words)                 STR_WORDS words -> text
+
     decode(sig, f64_or_i64_word)      stored word -> typed Python value
     encode_word(sig, value)           typed value (or text) -> the int64 bit pattern of the word
     word_value(sig, raw)              the int64 bit pattern of a word -> typed value
@@ -21,12 +29,17 @@ import struct
 from fractions import Fraction
 from functools import lru_cache
 
+import numpy as np
+
 from rtdb.errors import RtdbError
 
 __all__ = ["STORE_F64", "STORE_I64", "STORE_STR", "decode", "encode_word", "word_value", "parse", "wrap_u64",
-           "tick_time", "format_time", "INTEGER_RANGES"]
+           "tick_time", "format_time", "INTEGER_RANGES", "STR_WORDS", "STR_MAX_BYTES", "encode_str", "decode_str"]
 
 STORE_F64, STORE_I64, STORE_STR = 0, 1, 2
+#: int64 words per String value (tickloop.h TL_STR_WORDS; checked at load)
+STR_WORDS = 32
+STR_MAX_BYTES = 8 * STR_WORDS - 1  # one byte for the terminating NUL
 
 INTEGER_RANGES = {
     "Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1), "Int16": (-2**15, 2**15 - 1), "UInt16": (0, 2**16 - 1),
@@ -42,12 +55,38 @@ def wrap_u64(v: int) -> int:
     return v - 2**64 if v >= 2**63 else v
 
 
+def encode_str(sig, value) -> np.ndarray:
+    """The STR_WORDS int64 words that store the text ``value``; one-line RtdbError when it
+    does not fit (more than STR_MAX_BYTES bytes of UTF-8) or holds a NUL character."""
+    if not isinstance(value, str):
+        raise RtdbError(f"{sig.name}: a String signal takes text, not {type(value).__name__} {value!r}")
+    raw = value.encode("utf-8", errors="surrogatepass")
+    if b"\0" in raw:
+        raise RtdbError(f"{sig.name}: a String value may not hold a NUL character")
+    if len(raw) > STR_MAX_BYTES:
+        raise RtdbError(f"{sig.name}: the text is {len(raw)} bytes of UTF-8; a String signal holds at most "
+                        f"{STR_MAX_BYTES} bytes")
+    buf = bytearray(8 * STR_WORDS)
+    buf[:len(raw)] = raw
+    return np.frombuffer(bytes(buf), dtype="<i8").copy()
+
+
+def decode_str(words) -> str:
+    """The text stored in STR_WORDS int64 words (up to the first NUL)."""
+    raw = np.ascontiguousarray(words, dtype="<i8").tobytes()
+    end = raw.find(b"\0")
+    return raw[:end if end >= 0 else len(raw)].decode("utf-8", errors="replace")
+
+
 def decode(sig, word) -> object:
-    """The typed value of a stored word (a numpy scalar or int/float)."""
+    """The typed value of a stored word (a numpy scalar or int/float); for a String, its
+    STR_WORDS words."""
     if sig.store == STORE_F64:
         return float(word)
+    if sig.store == STORE_STR:
+        return decode_str(word)
     if sig.store != STORE_I64:
-        raise RtdbError(f"'{sig.name}' is a {sig.type} signal; its values are not published in the database")
+        raise RtdbError(f"'{sig.name}': store {sig.store} is unknown to this rtcosim version")
     raw = int(word)
     if sig.type == "Boolean":
         return bool(raw)
@@ -76,6 +115,9 @@ def parse(sig, value) -> object:
             # an FMU fed inf or NaN usually dies a tick later, inside the supplier's code
             raise RtdbError(f"{sig.name}: {value!r} is not a finite number; give a finite value")
         return v
+    if sig.store == STORE_STR:
+        encode_str(sig, value)  # the checks: text that fits
+        return value
     if sig.store != STORE_I64:
         raise RtdbError(f"{sig.name}: {sig.type} signals cannot be written while running")
     if isinstance(value, str):

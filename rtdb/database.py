@@ -52,7 +52,7 @@ import numpy as np
 
 from rtdb import layout as L
 from rtdb.catalog import Catalog, Event, SignalInfo
-from rtdb.codec import STORE_F64, decode, encode_word, word_value
+from rtdb.codec import STORE_F64, STORE_STR, STR_WORDS, decode, encode_str, encode_word, word_value
 from rtdb.errors import RtdbError
 
 __all__ = ["Database", "Snapshot", "create", "attach", "shm_path", "list_systems", "summarize", "process_alive"]
@@ -154,13 +154,12 @@ class Snapshot:
 
     def __getitem__(self, name: str):
         sig = self.catalog.signal(name)
-        return decode(sig, (self.f64 if sig.store == STORE_F64 else self.i64)[sig.slot]) \
-            if sig.published else decode(sig, 0)
+        if sig.store == STORE_STR:
+            return decode(sig, self.i64[sig.slot:sig.slot + STR_WORDS])
+        return decode(sig, (self.f64 if sig.store == STORE_F64 else self.i64)[sig.slot])
 
     def forced(self, name: str) -> bool:
         sig = self.catalog.signal(name)
-        if not sig.published:
-            return False
         return bool((self.forced_f64 if sig.store == STORE_F64 else self.forced_i64)[sig.slot])
 
     def overrides(self) -> dict:
@@ -299,29 +298,37 @@ class Database:
         return self.header
 
     # ---- writing (clients) --------------------------------------------------------------------------
-    def _enqueue(self, kind: int, sig: SignalInfo | None, raw: int) -> None:
+    def _enqueue(self, kind: int, sig: SignalInfo | None, raw) -> None:
+        """One queue entry; a String write or override takes STR_WORDS entries in a row
+        (``raw`` is then its words; entry j names word slot + j), all under one lock."""
         h = self._live()
         state = self.state
         if state in ("stopped", "failed"):
             raise RtdbError(f"system '{self.name}' is {state}; it takes no more writes or commands")
+        words = [int(w) for w in raw] if isinstance(raw, np.ndarray) else [raw]
         fcntl.flock(self._fd, fcntl.LOCK_EX)
         try:
             head, tail = int(h["queue_head"]), int(h["queue_tail"])
-            if head - tail >= len(self.queue):
+            if head - tail + len(words) > len(self.queue):
                 # back-pressure policy: refuse, never overwrite a write not yet applied
-                raise RtdbError(f"system '{self.name}': write queue full ({len(self.queue)} pending); retry")
-            e = self.queue[head % len(self.queue)]
-            e["kind"], e["value"] = kind, raw
-            e["store"], e["slot"] = (sig.store, sig.slot) if sig is not None else (-1, -1)
-            h["queue_head"] = head + 1
+                raise RtdbError(f"system '{self.name}': write queue full ({head - tail} pending); retry")
+            for j, word in enumerate(words):
+                e = self.queue[(head + j) % len(self.queue)]
+                e["kind"], e["value"] = kind, word
+                e["store"], e["slot"] = (sig.store, sig.slot + j) if sig is not None else (-1, -1)
+            h["queue_head"] = head + len(words)
             h["attention"] = 1
         finally:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
 
+    @staticmethod
+    def _word_of(sig: SignalInfo, value):
+        return encode_str(sig, value) if sig.store == STORE_STR else encode_word(sig, value)
+
     def _published(self, name: str) -> SignalInfo:
         sig = self.signal(name)
         if not sig.published:
-            raise RtdbError(f"system '{self.name}': '{name}' is a {sig.type} signal; String values are not "
+            raise RtdbError(f"system '{self.name}': '{name}' is a {sig.type} signal; its values are not "
                             "published in the database")
         return sig
 
@@ -336,17 +343,26 @@ class Database:
         if self._forced_now(sig):
             raise RtdbError(f"system '{self.name}': cannot set '{name}': an override holds it at "
                             f"{self.snapshot()[name]!r}; `rtcosim release {name}` first")
-        self._enqueue(L.WRITE, sig, encode_word(sig, value))
+        try:
+            raw = self._word_of(sig, value)
+        except RtdbError as exc:
+            raise RtdbError(f"system '{self.name}': cannot set {exc}") from None
+        self._enqueue(L.WRITE, sig, raw)
 
     def override(self, name: str, value) -> None:
         """Force a signal to ``value`` from the next tick boundary until released."""
         sig = self._published(name)
-        self._enqueue(L.OVERRIDE, sig, encode_word(sig, value))
+        try:
+            raw = self._word_of(sig, value)
+        except RtdbError as exc:
+            raise RtdbError(f"system '{self.name}': cannot override {exc}") from None
+        self._enqueue(L.OVERRIDE, sig, raw)
 
     def release(self, name: str) -> None:
         self._enqueue(L.RELEASE, self._published(name), 0)
 
     def _forced_now(self, sig: SignalInfo) -> bool:
+        # a String's forced flag is its first word's (rtdb.codec)
         return bool((self.forced_f64 if sig.store == STORE_F64 else self.forced_i64)[sig.slot])
 
     # ---- run control (clients) ----------------------------------------------------------------------
@@ -411,15 +427,27 @@ class Database:
         finally:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
         out = []
-        for e in entries:
+        i = 0
+        while i < len(entries):
+            e = entries[i]
+            i += 1
             kind, raw = int(e["kind"]), int(e["value"])
             if kind in L.CONTROL_KINDS:
                 value = struct.unpack("<d", struct.pack("<q", raw))[0] if kind == L.RTF else raw
                 out.append((kind, None, value))
                 continue
             sig = self._slots.get((int(e["store"]), int(e["slot"])))
-            if sig is not None and kind in (L.WRITE, L.OVERRIDE, L.RELEASE):
-                out.append((kind, sig, None if kind == L.RELEASE else word_value(sig, raw)))
+            if sig is not None and kind == L.RELEASE:
+                out.append((kind, sig, None))
+            elif sig is not None and kind in (L.WRITE, L.OVERRIDE) and sig.store == STORE_STR:
+                text = _string_of(sig, kind, entries, i - 1)
+                if text is None:
+                    h["queue_dropped"] = int(h["queue_dropped"]) + 1
+                else:
+                    out.append((kind, sig, text))
+                    i += STR_WORDS - 1
+            elif sig is not None and kind in (L.WRITE, L.OVERRIDE):
+                out.append((kind, sig, word_value(sig, raw)))
             else:
                 h["queue_dropped"] = int(h["queue_dropped"]) + 1  # an entry no client could have made
         return out
@@ -434,6 +462,13 @@ class Database:
             e["store"], e["slot"] = -1, -1
             e["value"] = (struct.unpack("<q", struct.pack("<d", float(value)))[0] if kind == L.RTF
                           else int(value or 0))
+        elif sig.store == STORE_STR and value is not None:
+            # a String event takes STR_WORDS entries in a row, like its queue entries
+            for j, word in enumerate(encode_str(sig, value)):
+                e = self.event_log[(head + j) % len(self.event_log)]
+                e["tick"], e["kind"], e["store"], e["slot"], e["value"] = tick, kind, sig.store, sig.slot + j, word
+            h["event_head"] = head + STR_WORDS
+            return
         else:
             e["store"], e["slot"] = sig.store, sig.slot
             e["value"] = 0 if value is None else encode_word(sig, value)
@@ -445,8 +480,11 @@ class Database:
         head = int(h["event_head"])
         cap = len(self.event_log)
         out = []
-        for i in range(max(0, head - cap), head):
-            e = self.event_log[i % cap].copy()
+        rows = [self.event_log[i % cap].copy() for i in range(max(0, head - cap), head)]
+        i = 0
+        while i < len(rows):
+            e = rows[i]
+            i += 1
             kind, raw = int(e["kind"]), int(e["value"])
             name = L.KIND_NAMES.get(kind, "?")
             if kind in L.CONTROL_KINDS:
@@ -456,8 +494,14 @@ class Database:
                 continue
             sig = self._slots.get((int(e["store"]), int(e["slot"])))
             if sig is None:
-                continue
-            value = None if kind == L.RELEASE else word_value(sig, raw)
+                continue  # also the tail words of a String event whose head the ring overwrote
+            if sig.store == STORE_STR and kind != L.RELEASE:
+                value = _string_of(sig, kind, rows, i - 1)
+                if value is None:
+                    continue
+                i += STR_WORDS - 1
+            else:
+                value = None if kind == L.RELEASE else word_value(sig, raw)
             out.append(Event(int(e["tick"]), sig.name, value, name))
         return out
 
@@ -501,6 +545,16 @@ class Database:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _string_of(sig: SignalInfo, kind: int, entries, start: int) -> str | None:
+    """The text of the String write/override whose STR_WORDS entries start at
+    ``entries[start]`` (None when they are not all there, in order)."""
+    chunk = entries[start:start + STR_WORDS]
+    if len(chunk) < STR_WORDS or any(int(c["kind"]) != kind or int(c["store"]) != STORE_STR
+                                     or int(c["slot"]) != sig.slot + j for j, c in enumerate(chunk)):
+        return None
+    return decode(sig, np.array([int(c["value"]) for c in chunk], dtype=np.int64))
 
 
 def summarize(row) -> dict:

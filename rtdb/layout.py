@@ -1,18 +1,19 @@
-"""Byte layout of the shared-memory real-time database (version 2).
+"""Byte layout of the shared-memory real-time database (version 3).
 
 One file per running system, ``/dev/shm/rtcosim-<uid>/rtcosim.<name>``, mode 0600:
 
     header        HEADER (below), 4096 bytes
     catalog       UTF-8 JSON: {"system", "base_step", "start_time", "signals": [...]}
     work_f64      the engine's working store (float64), written only by the engine
-    work_i64      the engine's working store (int64)
+    work_i64      the engine's working store (int64; a String takes STR_WORDS words, rtdb.codec)
     forced_f64    uint8 per f64 slot: 1 while an override holds it
     forced_i64    uint8 per i64 slot
     snap_f64      the published snapshot of one tick (seqlock-protected)
     snap_i64
     snap_forced_f64  the forced flags as they were at that tick (inside the same seqlock)
     snap_forced_i64
-    queue         QUEUE_CAP write entries from clients (ring; producers take flock)
+    queue         QUEUE_CAP write entries from clients (ring; producers take flock; a String
+                  write takes STR_WORDS entries in a row, entry j carrying word j)
     events        EVENT_CAP applied writes/overrides/releases with their tick (ring)
     stats         STATS rows: row 0 the tick turnaround, row 1+i component i's step cost
     history       HISTORY rows, a ring: every published tick as (tick, f64 values, i64 values),
@@ -36,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 MAGIC = b"RTCOSIM\x00"
-LAYOUT_VERSION = 2
+LAYOUT_VERSION = 3  # 3: String values in the int64 store (rtdb.codec STR_WORDS)
 HEADER_SIZE = 4096
 QUEUE_CAP = 4096
 EVENT_CAP = 8192

@@ -10,6 +10,7 @@ Run-control commands take effect at the next tick boundary and show in ``events`
 from __future__ import annotations
 
 import fnmatch
+import json
 import sys
 import time
 
@@ -32,6 +33,8 @@ def _open(args):
 def _fmt(value) -> str:
     if isinstance(value, float):
         return f"{value:.10g}"
+    if isinstance(value, str):  # quoted, so an empty or blank-edged String shows
+        return json.dumps(value, ensure_ascii=False)
     return str(value)
 
 

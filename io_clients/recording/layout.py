@@ -27,6 +27,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from rtdb.codec import STR_WORDS
+
 __all__ = ["SigInfo", "Group", "TimeBase", "BlockEncoder", "build_groups", "field_name", "type_name",
            "select", "recordable", "RECORD_HEAD", "EVENTS_TOPIC"]
 
@@ -45,17 +47,18 @@ class SigInfo:
     unit: str | None
     causality: str
     owner: str
-    store: int  # 0 float64, 1 int64 (in the run's store and in the recording's arrays)
+    store: int  # 0 float64, 1 int64, 2 String (STR_WORDS int64 words from slot on)
     slot: int  # column in the run's store rows
     variability: str = ""
     description: str = ""
     topic: str = ""
     field: str = ""
-    cdr: str = ""  # float64 | int64 | uint64 | bool
+    cdr: str = ""  # float64 | int64 | uint64 | bool | string (uint8[STR_BYTES] in the message)
 
     @property
     def dtype(self):
-        return {"float64": np.float64, "int64": np.int64, "uint64": np.uint64, "bool": np.bool_}[self.cdr]
+        return {"float64": np.float64, "int64": np.int64, "uint64": np.uint64, "bool": np.bool_,
+                "string": np.object_}[self.cdr]
 
     TABLE_COLUMNS = ("name", "type", "unit", "causality", "owner", "store", "slot", "variability", "description",
                      "field")
@@ -86,6 +89,8 @@ class SigInfo:
 
 
 def cdr_type(store: int, typ: str) -> str:
+    if store == 2:
+        return "string"
     if store == 0:
         return "float64"
     if typ == "Boolean":
@@ -134,13 +139,16 @@ def select(signals, patterns) -> list:
 
 
 def recordable(signals, patterns=None) -> list:
-    """The published (float, integer, Boolean) signals of a catalog (``rtdb.SignalInfo``) as
-    SigInfo: those matching any glob of ``patterns``, else all of them (inputs, outputs,
-    parameters, system connectors). String signals are not published, so not recorded."""
-    return [SigInfo.of(s) for s in select([s for s in signals if s.store in (0, 1)], patterns)]
+    """The published (float, integer, Boolean, String) signals of a catalog (``rtdb.SignalInfo``)
+    as SigInfo: those matching any glob of ``patterns``, else all of them (inputs, outputs,
+    parameters, system connectors)."""
+    return [SigInfo.of(s) for s in select([s for s in signals if s.store in (0, 1, 2)], patterns)]
 
 
-_SIZE = {"float64": 8, "int64": 8, "uint64": 8, "bool": 1}
+STR_BYTES = 8 * STR_WORDS
+_SIZE = {"float64": 8, "int64": 8, "uint64": 8, "bool": 1, "string": STR_BYTES}
+_ALIGN = {"float64": 8, "int64": 8, "uint64": 8, "bool": 1, "string": 1}
+_MSG_TYPE = {"string": f"uint8[{STR_BYTES}]"}
 _PARAMS = ("parameter", "calculatedParameter", "structuralParameter")
 
 
@@ -165,8 +173,8 @@ class Group:
         off = 0
         for _, _, sigs in self.sections:
             for s in sigs:
-                size = _SIZE[s.cdr]
-                off = (off + size - 1) // size * size  # CDR: aligned to its size from the end of the header
+                size, align = _SIZE[s.cdr], _ALIGN[s.cdr]
+                off = (off + align - 1) // align * align  # CDR: aligned to its element size from the header
                 self.offsets[s.name] = off
                 off += size
         self.payload_len = off
@@ -191,7 +199,7 @@ class Group:
                 local = s.name[len(s.owner) + 1:] if s.owner and s.name.startswith(s.owner + ".") else s.name
                 note = " ".join(x for x in (local if local not in (s.field, s.name.replace(".", "_")) else "",
                                             f"[{s.unit}]" if s.unit else "") if x)
-                out.append(f"{s.cdr} {s.field}" + (f"  # {note}" if note else ""))
+                out.append(f"{_MSG_TYPE.get(s.cdr, s.cdr)} {s.field}" + (f"  # {note}" if note else ""))
             return out
 
         lines = [f"# rtcosim: signals of system '{system}', one message per recorded tick",
@@ -232,7 +240,7 @@ def build_groups(signals: list, *, group_by: str = "system", system: str = "syst
                                   "cdr": cdr_type(s.store, s.type)}))
         # 8-byte fields first, then Booleans (no padding); parameters (mostly constant) after
         # the inputs and outputs of their kind: longer runs of equal bytes from tick to tick
-        return sorted(out, key=lambda x: (x.cdr == "bool", x.causality in _PARAMS))
+        return sorted(out, key=lambda x: (x.cdr == "bool", x.cdr == "string", x.causality in _PARAMS))
 
     def topical(sigs, topic):
         return [SigInfo(**{**asdict(s), "topic": topic}) for s in sigs]
@@ -349,6 +357,9 @@ class BlockEncoder:
                 if s.cdr == "bool":
                     b_pos.append(p)
                     b_src.append(s.slot)
+                elif s.cdr == "string":  # its STR_WORDS words as they are in the store
+                    iw_pos.extend(p + 8 * j for j in range(STR_WORDS))
+                    iw_src.extend(s.slot + j for j in range(STR_WORDS))
                 elif s.store == 0:
                     fw_pos.append(p)
                     fw_src.append(s.slot)

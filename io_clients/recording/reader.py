@@ -23,6 +23,7 @@ from io_clients.recording.errors import RecordingError
 from io_clients.recording.layout import EVENTS_TOPIC, RECORD_HEAD, Group, SigInfo, TimeBase
 from io_clients.recording.mcapfile import McapScan, chunk_messages, iter_records
 from io_clients.recording.recorder import FORMAT, meta_values
+from rtdb.codec import STR_WORDS
 
 __all__ = ["Recording", "RecordedEvent", "open_recording"]
 
@@ -199,6 +200,10 @@ class Recording:
         off = g.offsets[name]
         if s.cdr == "bool":
             return raw[:, off] != 0
+        if s.cdr == "string":
+            cells = np.ascontiguousarray(raw[:, off:off + 8 * STR_WORDS])
+            return np.array([bytes(r).split(b"\0", 1)[0].decode("utf-8", errors="replace") for r in cells],
+                            dtype=object)
         col = np.ascontiguousarray(raw[:, off:off + 8]).view("<i8").reshape(-1)
         if s.cdr == "float64":
             return col.view(np.float64)
@@ -274,7 +279,7 @@ class Recording:
         names = self.select(names) if names else list(self.names)
         self.load(names)
         fs = [self._by_name[n] for n in names if self._by_name[n].store == 0]
-        isg = [self._by_name[n] for n in names if self._by_name[n].store != 0]
+        isg = [self._by_name[n] for n in names if self._by_name[n].store == 1]  # Strings: values()
         n = len(self.ticks)
         F = np.empty((n, len(fs)), np.float64)
         I = np.empty((n, len(isg)), np.int64)
@@ -309,7 +314,8 @@ class Recording:
             if isinstance(value, str) and value in ("nan", "inf", "-inf"):
                 value = float(value)
             elif s is not None and value is not None:
-                value = float(value) if s.store == 0 else bool(value) if s.type == "Boolean" else int(value)
+                value = (float(value) if s.store == 0 else str(value) if s.store == 2
+                         else bool(value) if s.type == "Boolean" else int(value))
             out.append(RecordedEvent(tick, float(d.get("time", self.start_time + tick * self.base_step)),
                                      d.get("kind", "?"), d.get("name"), value))
         return out
@@ -361,6 +367,8 @@ def python_value(sig: SigInfo, v):
         return float(v)
     if sig.cdr == "bool":
         return bool(v)
+    if sig.cdr == "string":
+        return str(v)
     return int(v)
 
 

@@ -80,6 +80,11 @@ def _lib():
         raise BuildError(f"rtdb/layout.py HIST_BINS is {L.HIST_BINS} but tickloop.h TL_HIST_BINS is {C.HIST_BINS}; "
                          "change them together")
     check_dtype(ffi, "tl_stats_row_t", L.STATS_ROW, "rtdb/layout.py STATS_ROW")
+    from rtdb.codec import STR_WORDS
+
+    if STR_WORDS != C.STR_WORDS:
+        raise BuildError(f"rtdb/codec.py STR_WORDS is {STR_WORDS} but tickloop.h TL_STR_WORDS is {C.STR_WORDS}; "
+                         "change them together")
     sync = numpy_dtype(ffi, "tl_sync_t")
     if lib.tl_sync_size() != sync.itemsize:
         raise BuildError(f"tl_sync_size() is {lib.tl_sync_size()} but tl_sync_t is {sync.itemsize} bytes; "
@@ -140,7 +145,6 @@ class TickLoop:
 
     def _build(self, plan: SystemPlan, handles: list, workers: list[int] | None, me: int) -> None:
         lib, ffi, e = self._lib, self._ffi, self._e
-        _check(lib.tl_set_string_slots(e, plan.n_str), "the string store")
         maps: list[tuple[int, int]] = []
         coordinator = me == 0
         vp = lambda addr: ffi.cast("void *", addr or 0)  # noqa: E731  FMI function and instance pointers
@@ -259,14 +263,6 @@ class TickLoop:
                                         self._ffi.new("double[]", [float(p) for p in positions]),
                                         self._ffi.new("double[]", [float(v) for v in values])),
                f"an input profile of {n} breakpoint(s) for slot {slot}")
-
-    def put_str(self, slot: int, value: str) -> None:
-        self._lib.tl_put_str(self._e, slot, value.encode())
-
-    def get_str(self, slot: int) -> str:
-        if not self._e:
-            return ""
-        return self._ffi.string(self._lib.tl_get_str(self._e, slot)).decode(errors="replace")
 
     def set_sync(self, sync_addr: int, me: int, n_workers: int, spin_ns: int) -> None:
         """Join a multi-worker run through the shared hand-off block at ``sync_addr``."""

@@ -29,7 +29,8 @@ from orchestrator.fmi.trace import FmiTraceConfig
 from orchestrator.engine.loop import TickLoop
 from orchestrator.native import TICKLOOP as TL
 from rtdb.catalog import Event
-from rtdb.codec import tick_time
+from rtdb.codec import STR_MAX_BYTES, STR_WORDS, decode_str, encode_str, tick_time
+from rtdb.errors import RtdbError
 from orchestrator.plan import (SystemPlan, Transfer, X_COPY_I64, X_COPY_STR, X_I64_TO_F64, X_LIN_F64, X_LIN_I64,
                                X_MAP_I64, coerce_signal_value)
 
@@ -77,6 +78,15 @@ class SoloGroup:
         pass
 
 
+def string_too_long(plan: SystemPlan, idx: int, tick: int) -> str:
+    """The one-line error of a String output longer than the database holds."""
+    comp = plan.components[idx]
+    names = ", ".join(sig.name for _var, sig in comp.outputs if sig.store == STORE_STR)
+    return (f"component '{comp.name}' gave a String output ({names}) longer than {STR_MAX_BYTES} bytes at "
+            f"t={plan.tick_time(tick):.6g} s; rtcosim holds at most {STR_MAX_BYTES} bytes of UTF-8 per String "
+            "signal")
+
+
 class Engine:
     def __init__(self, plan: SystemPlan, *, f64: np.ndarray | None = None, i64: np.ndarray | None = None,
                  forced_f64: np.ndarray | None = None, forced_i64: np.ndarray | None = None,
@@ -92,7 +102,6 @@ class Engine:
         self.i64 = i64 if i64 is not None else np.zeros(max(1, plan.n_i64), dtype=np.int64)
         self.forced_f64 = forced_f64 if forced_f64 is not None else np.zeros(max(1, plan.n_f64), dtype=np.uint8)
         self.forced_i64 = forced_i64 if forced_i64 is not None else np.zeros(max(1, plan.n_i64), dtype=np.uint8)
-        self.strings: list[str] = [""] * plan.n_str
         # statistics rows (rtdb.layout.STATS_ROW): tick turnaround, then one per component
         from rtdb.layout import STATS_ROW
         self.stats = stats if stats is not None else np.zeros(1 + len(plan.components), dtype=STATS_ROW)
@@ -133,8 +142,8 @@ class Engine:
     def _get_store(self, s):
         if s.store == STORE_F64:
             return float(self.f64[s.slot])
-        if s.store == STORE_STR:  # owned by the compiled loop once it runs
-            return self._loop.get_str(s.slot) if self._loop is not None else self.strings[s.slot]
+        if s.store == STORE_STR:  # STR_WORDS words of the i64 store (rtdb.codec)
+            return decode_str(self.i64[s.slot:s.slot + STR_WORDS])
         raw = int(self.i64[s.slot])
         if s.type == "Boolean":
             return bool(raw)
@@ -146,9 +155,10 @@ class Engine:
         if s.store == STORE_F64:
             self.f64[s.slot] = float(value)
         elif s.store == STORE_STR:
-            self.strings[s.slot] = str(value)
-            if self._loop is not None:
-                self._loop.put_str(s.slot, str(value))
+            try:
+                self.i64[s.slot:s.slot + STR_WORDS] = encode_str(s, str(value))
+            except RtdbError as exc:
+                raise SimulationError(str(exc)) from None
         else:
             v = int(value)
             self.i64[s.slot] = v - 2**64 if v >= 2**63 else v
@@ -160,7 +170,7 @@ class Engine:
         reason = self._info[name].write_refusal()
         if reason:
             raise ValueError(f"cannot set {reason}")
-        if s.store != STORE_STR and (self.forced_f64 if s.store == STORE_F64 else self.forced_i64)[s.slot]:
+        if (self.forced_f64 if s.store == STORE_F64 else self.forced_i64)[s.slot]:
             raise ValueError(f"cannot set '{name}': an override holds it; release it first")
         self._queue.append(WriteEvent(-1, name, coerce_signal_value(value, s), "write"))
 
@@ -176,13 +186,12 @@ class Engine:
         for ev in self._queue:
             s = self._signals[ev.name]
             forced = self.forced_f64 if s.store == STORE_F64 else self.forced_i64
-            if ev.kind == "write" and s.store != STORE_STR and forced[s.slot]:
+            if ev.kind == "write" and forced[s.slot]:
                 # an override queued before this write holds the signal: the write would be
                 # silently lost under the forced value, so it is refused and logged as such
                 ev = WriteEvent(-1, ev.name, ev.value, "refused")
             elif ev.kind == "release":
-                if s.store != STORE_STR:
-                    forced[s.slot] = 0
+                forced[s.slot] = 0
                 self.overrides.pop(ev.name, None)
             else:
                 self._put_store(s, ev.value)
@@ -191,7 +200,7 @@ class Engine:
                     comp = self.plan.components[self._owner_slave[s.owner]]
                     var = comp.description.variable(s.name[len(s.owner) + 1:])
                     self._slaves[self._owner_slave[s.owner]].set(var.wire, [var.vr], [ev.value])
-                if ev.kind == "override" and s.store != STORE_STR:
+                if ev.kind == "override":
                     forced[s.slot] = 1
                     self.overrides[ev.name] = ev.value
             applied = WriteEvent(self.tick, ev.name, ev.value, ev.kind)
@@ -238,8 +247,6 @@ class Engine:
             self._loop = TickLoop(plan, handles, self.f64, self.i64, self.forced_f64, self.forced_i64,
                                   workers=group.workers, me=group.me)
             self._loop.set_stats(self.stats.ctypes.data, None, None)
-            for slot, value in enumerate(self.strings):
-                self._loop.put_str(slot, value)
             for profile in self._profiles:
                 name, positions, values, hold = profile[:4]
                 force = len(profile) > 4 and profile[4]
@@ -285,7 +292,7 @@ class Engine:
             v = int(self.i64[t.src])
             self.i64[t.dst] = dict(t.mapping).get(v, v)
         elif t.kind == X_COPY_STR:
-            self.strings[t.dst] = self.strings[t.src]
+            self.i64[t.dst:t.dst + STR_WORDS] = self.i64[t.src:t.src + STR_WORDS]
 
     def _set_local_inputs(self, comp, slave) -> None:
         by_wire: dict[int, list] = {}
@@ -329,7 +336,7 @@ class Engine:
         for comp in plan.components:
             for var, sig in comp.outputs:
                 arr_now, arr_old = (f_now, f_old) if sig.store == STORE_F64 else (i_now, i_old)
-                if sig.store != STORE_STR and arr_now[sig.slot] != arr_old[sig.slot]:
+                if arr_now[sig.slot] != arr_old[sig.slot]:
                     changed.add(comp.name)
         loop = self._find_loop(changed)
         raise SimulationError(f"{plan.system.file}: initial values did not settle after {SETTLE_ITERATIONS} "
@@ -384,6 +391,8 @@ class Engine:
                 raise WorkerStopped("the run was stopped by its supervisor")
             comp = self.plan.components[idx]
             self.tick = tick
+            if status == TL.ST_STR_TOO_LONG:
+                raise SimulationError(string_too_long(self.plan, idx, tick))
             if status in (TL.ST_TERMINATED, TL.ST_ENDED):
                 # ST_ENDED: the FMU completed its step to tick `tick` before asking to end:
                 # that step's outputs are committed and the tick's snapshot is still to take
@@ -443,8 +452,6 @@ class Engine:
             return
         self._closed = True
         if self._loop is not None:
-            for slot in range(len(self.strings)):  # keep the last String values readable
-                self.strings[slot] = self._loop.get_str(slot)
             self._loop.close()
             self._loop = None
         for slave in self._slaves:

@@ -59,7 +59,7 @@ typedef struct batch {
     void *wire_buf;
     void *pending; /* outputs only: double* or int64_t* by store */
     int32_t is_f64; /* store of the slots: f64 (Float32/64) or i64 (everything else) */
-    int32_t is_str; /* String: the slots index the engine's own string store */
+    int32_t is_str; /* String: each slot starts TL_STR_WORDS words of the i64 store */
 } batch_t;
 
 typedef struct {
@@ -152,10 +152,6 @@ struct tl_engine {
     sync_t *sync;
     int32_t me, n_workers;
     int64_t spin_ns;
-    /* String values: owned here (malloc'd copies), exchanged like the others but only
-     * within this process, and not published in the RTDB */
-    char **str;
-    int64_t n_str;
     /* manipulator: input profiles written into the store at each tick boundary */
     struct profile *prof;
     int32_t n_prof;
@@ -249,35 +245,43 @@ DEF_IO(i64, int64_t, int64_t, i64)
 DEF_IO(u64, uint64_t, int64_t, i64) /* bit pattern: uint64 round-trips exactly */
 DEF_IO(b8, bool, int64_t, i64)
 
+#define STR_BYTES (8 * TL_STR_WORDS)
+static inline const char *str_at(const engine_t *e, int64_t slot) { return (const char *)&e->i64[slot]; }
 static int set2_str(batch_t *b, engine_t *e, void *inst) {
     const char **w = (const char **)b->wire_buf;
-    for (int64_t i = 0; i < b->n; i++) w[i] = e->str[b->slots[i]] ? e->str[b->slots[i]] : "";
+    for (int64_t i = 0; i < b->n; i++) w[i] = str_at(e, b->slots[i]);
     return ((fmi2_io_t)b->fn)(inst, b->vrs, (size_t)b->n, w);
 }
 static int set3_str(batch_t *b, engine_t *e, void *inst) {
     const char **w = (const char **)b->wire_buf;
-    for (int64_t i = 0; i < b->n; i++) w[i] = e->str[b->slots[i]] ? e->str[b->slots[i]] : "";
+    for (int64_t i = 0; i < b->n; i++) w[i] = str_at(e, b->slots[i]);
     return ((fmi3_io_t)b->fn)(inst, b->vrs, (size_t)b->n, w, (size_t)b->n);
 }
-/* The FMU owns the strings it returns only until its next call: copy them at once. */
-static void keep_strings(batch_t *b) {
+/* The FMU owns the strings it returns only until its next call: copy them at once into
+ * the pending words (STR_BYTES per value, zero-filled, so the words compare equal
+ * whenever the texts do). A longer value fails the step: never truncated silently. */
+static int keep_strings(batch_t *b) {
     const char **w = (const char **)b->wire_buf;
-    char **p = (char **)b->pending;
+    char *p = (char *)b->pending;
     for (int64_t i = 0; i < b->n; i++) {
-        free(p[i]);
-        p[i] = strdup(w[i] ? w[i] : "");
+        const char *v = w[i] ? w[i] : "";
+        size_t len = strnlen(v, STR_BYTES);
+        if (len >= STR_BYTES) return TL_ST_STR_TOO_LONG;
+        memset(p + i * STR_BYTES, 0, STR_BYTES);
+        memcpy(p + i * STR_BYTES, v, len);
     }
+    return TL_ST_OK;
 }
 static int get2_str(batch_t *b, engine_t *e, void *inst) {
     (void)e;
     int st = ((fmi2_io_t)b->fn)(inst, b->vrs, (size_t)b->n, b->wire_buf);
-    if (st <= 1) keep_strings(b);
+    if (st <= 1 && keep_strings(b) != TL_ST_OK) return TL_ST_STR_TOO_LONG;
     return st;
 }
 static int get3_str(batch_t *b, engine_t *e, void *inst) {
     (void)e;
     int st = ((fmi3_io_t)b->fn)(inst, b->vrs, (size_t)b->n, b->wire_buf, (size_t)b->n);
-    if (st <= 1) keep_strings(b);
+    if (st <= 1 && keep_strings(b) != TL_ST_OK) return TL_ST_STR_TOO_LONG;
     return st;
 }
 
@@ -414,7 +418,7 @@ int32_t tl_add_batch(engine_t *e, int32_t idx, int32_t dir, int32_t version, int
     memcpy(b->vrs, vrs, (size_t)n * sizeof(uint32_t));
     memcpy(b->slots, slots, (size_t)n * sizeof(int64_t));
     b->wire_buf = calloc((size_t)n, WIRE_SIZE[wire]);
-    b->pending = dir ? calloc((size_t)n, 8) : NULL;
+    b->pending = dir ? calloc((size_t)n, wire == TL_WIRE_STR ? STR_BYTES : 8) : NULL;
     b->is_f64 = (wire == TL_WIRE_F64 || wire == TL_WIRE_F32);
     b->is_str = wire == TL_WIRE_STR;
     return (b->vrs && b->slots && b->wire_buf && (b->pending || !dir)) ? TL_OK : TL_ENOMEM;
@@ -496,34 +500,13 @@ void tl_destroy(engine_t *e) {
         slave_t *s = &e->s[i];
         for (int j = 0; j < s->n_in; j++) { free(s->in[j].vrs); free(s->in[j].slots); free(s->in[j].wire_buf); }
         for (int j = 0; j < s->n_out; j++) {
-            if (s->out[j].is_str)
-                for (int64_t i = 0; i < s->out[j].n; i++) free(((char **)s->out[j].pending)[i]);
             free(s->out[j].vrs); free(s->out[j].slots); free(s->out[j].wire_buf); free(s->out[j].pending);
         }
         free(s->in); free(s->out); free(s->x); free(s->px);
     }
-    for (int64_t i = 0; i < e->n_str; i++) free(e->str[i]);
-    free(e->str);
     free(e->s);
     free(e->maps);
     free(e);
-}
-
-/* The string store: n slots, set and read by the caller between calls into the loop. */
-int32_t tl_set_string_slots(engine_t *e, int64_t n) {
-    e->str = calloc((size_t)(n > 0 ? n : 1), sizeof(char *));
-    e->n_str = e->str ? n : 0;
-    return e->str ? TL_OK : TL_ENOMEM;
-}
-
-void tl_put_str(engine_t *e, int64_t slot, const char *value) {
-    if (slot < 0 || slot >= e->n_str) return;
-    free(e->str[slot]);
-    e->str[slot] = strdup(value ? value : "");
-}
-
-const char *tl_get_str(const engine_t *e, int64_t slot) {
-    return (slot >= 0 && slot < e->n_str && e->str[slot]) ? e->str[slot] : "";
 }
 
 /* ---- the two phases of a tick boundary --------------------------------------------- */
@@ -533,12 +516,9 @@ static void commit_slave(engine_t *e, slave_t *s) {
     for (int j = 0; j < s->n_out; j++) {
         batch_t *b = &s->out[j];
         if (b->is_str) {
-            char **p = (char **)b->pending;
-            for (int64_t i = 0; i < b->n; i++) {
-                free(e->str[b->slots[i]]);
-                e->str[b->slots[i]] = p[i];
-                p[i] = NULL;
-            }
+            const char *p = (const char *)b->pending;
+            for (int64_t i = 0; i < b->n; i++)
+                if (!e->forced_i64[b->slots[i]]) memcpy(&e->i64[b->slots[i]], p + i * STR_BYTES, STR_BYTES);
         } else if (b->is_f64) {
             const double *p = (const double *)b->pending;
             for (int64_t i = 0; i < b->n; i++)
@@ -636,8 +616,7 @@ static void transfer(engine_t *e, const xfer_t *list, int count) {
             }
             break;
         case TL_X_COPY_STR:
-            free(e->str[x->dst]);
-            e->str[x->dst] = strdup(e->str[x->src] ? e->str[x->src] : "");
+            if (!e->forced_i64[x->dst]) memmove(&e->i64[x->dst], &e->i64[x->src], STR_BYTES);
             break;
         case TL_X_MAP_I64:
             if (!e->forced_i64[x->dst]) {

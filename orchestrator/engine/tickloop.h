@@ -22,7 +22,7 @@
 #include <stdint.h>
 
 /* Bump when a struct, a constant's meaning or a signature changes incompatibly. */
-#define TL_ABI_VERSION 2
+#define TL_ABI_VERSION 3
 
 /* ---- wire types: how a value crosses the FMI C API (fmi/description.py) ------------ */
 #define TL_WIRE_F64 0
@@ -40,13 +40,18 @@
 #define TL_WIRE_STR 12
 #define TL_WIRE_COUNT 13
 
+/* A String value lives in TL_STR_WORDS consecutive int64 words of the i64 store (from
+ * its slot on): its UTF-8 bytes, NUL-terminated, so at most 8 * TL_STR_WORDS - 1 bytes
+ * (rtdb/codec.py STR_WORDS; checked at load). The slot's forced flag is its first word's. */
+#define TL_STR_WORDS 32
+
 /* ---- connection transfer kinds (plan.py) -------------------------------------------- */
 #define TL_X_LIN_F64 0    /* f64 -> f64, dst = src * factor + offset */
 #define TL_X_COPY_I64 1   /* i64 -> i64 */
 #define TL_X_I64_TO_F64 2 /* i64 -> f64, linear */
 #define TL_X_MAP_I64 3    /* i64 -> i64 through a (from, to) table (tl_set_maps) */
 #define TL_X_LIN_I64 4    /* i64 -> i64, linear, rounded half away from zero */
-#define TL_X_COPY_STR 5   /* string store -> string store */
+#define TL_X_COPY_STR 5   /* String words -> String words (TL_STR_WORDS from src, dst) */
 
 /* ---- step status (FMI status values, plus the loop's own) -------------------------- */
 #define TL_ST_OK 0
@@ -58,6 +63,8 @@
 /* TL_ST_ENDED: the FMU asked to end the simulation after completing its step; fail_tick
  * is the tick it reached, committed, its snapshot not yet taken */
 #define TL_ST_ENDED 101
+/* TL_ST_STR_TOO_LONG: a String output is longer than 8 * TL_STR_WORDS - 1 bytes */
+#define TL_ST_STR_TOO_LONG 102
 
 /* ---- return codes of the set-up functions (0 on success) ---------------------------- */
 #define TL_OK 0
@@ -163,9 +170,6 @@ int32_t tl_add_xfer(tl_engine_t *e, int32_t idx, int32_t phase, int32_t kind, in
 int32_t tl_set_maps(tl_engine_t *e, const int64_t *pairs, int64_t n_pairs);
 int32_t tl_add_profile(tl_engine_t *e, int32_t is_f64, int64_t slot, int32_t mode, int64_t n, const double *pos,
                        const double *val);
-int32_t tl_set_string_slots(tl_engine_t *e, int64_t n);
-void tl_put_str(tl_engine_t *e, int64_t slot, const char *value);
-const char *tl_get_str(const tl_engine_t *e, int64_t slot);
 
 /* Observers: the recorder buffer, the RTDB snapshot (seqlock: *seq odd while the
  * values, the forced flags, *tick and *time are written), its history ring, statistics. */

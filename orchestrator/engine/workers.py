@@ -73,22 +73,8 @@ def assign_workers(plan: SystemPlan, n_workers: int, costs: dict[str, float] | N
 
     out = [-1] * len(plan.components)
     load = [0.0] * n_workers
-    # String values live in each process's own loop and the coordinator (worker 0) does
-    # the transfers: components exchanging Strings step in worker 0
-    from orchestrator.plan import X_COPY_STR
-
-    owner = {s.name: s.owner for s in plan.signals}
-    stringy = {owner[t.source] for c in plan.components for t in (*c.transfers, *c.post_transfers)
-               if t.kind == X_COPY_STR} | {c.name for c in plan.components
-                                           for t in (*c.transfers, *c.post_transfers) if t.kind == X_COPY_STR}
     for i, c in enumerate(plan.components):
-        if c.name in stringy:
-            if c.worker not in (None, 1):
-                raise ConfigError(f"{plan.system.file}: component '{c.name}' exchanges String signals, "
-                                  "which stay in the coordinating worker 1; assign it worker 1")
-            out[i] = 0
-            load[0] += load_of(i)
-        elif c.worker is not None:
+        if c.worker is not None:
             w = min(max(c.worker, 1), n_workers) - 1
             out[i] = w
             load[w] += load_of(i)
@@ -301,6 +287,10 @@ def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barri
                 from orchestrator.errors import FmuCallError
 
                 drain_log()
+                if status == TL.ST_STR_TOO_LONG:
+                    from orchestrator.engine.simulation import string_too_long
+
+                    raise SimulationError(string_too_long(plan, idx, tick))
                 v3 = comp.description.fmi_version.startswith("3")
                 fn = "fmi3DoStep" if v3 else "fmi2DoStep"
                 name = {TL.ST_DISCARD: "Discard", TL.ST_ERROR: "Error",

@@ -1,5 +1,7 @@
 """The signal table: every FMU input, output and parameter and the root system's
-connectors, each given a store (Float64, Int64 or String) and the next slot in it.
+connectors, each given a store (Float64, Int64 or String) and the next slot in it. A
+String's value takes rtdb.codec.STR_WORDS words of the int64 store (from its slot on),
+so every store the engine, the RTDB and the observers copy carries it.
 
 Call order (from ``build_plan``):
 
@@ -17,6 +19,7 @@ from __future__ import annotations
 from orchestrator.fmi.description import STORE_F64, STORE_I64, STORE_STR, FmuDescription, Variable
 from orchestrator.plan.model import Signal
 from orchestrator.ssp.model import Connector, SystemStructure
+from rtdb.codec import STR_WORDS
 
 __all__ = ["SignalTable"]
 
@@ -29,11 +32,16 @@ class SignalTable:
     def __init__(self):
         self.signals: list[Signal] = []
         self.by_name: dict[str, Signal] = {}
-        self.counters = [0, 0, 0]  # next slot per store
+        self.counters = [0, 0, 0]  # next f64 slot, next i64 slot, number of Strings
 
     def add(self, name: str, store: int, **kw) -> Signal:
-        sig = Signal(name=name, store=store, slot=self.counters[store], **kw)
-        self.counters[store] += 1
+        if store == STORE_STR:  # its words in the int64 store
+            sig = Signal(name=name, store=store, slot=self.counters[STORE_I64], **kw)
+            self.counters[STORE_I64] += STR_WORDS
+            self.counters[STORE_STR] += 1
+        else:
+            sig = Signal(name=name, store=store, slot=self.counters[store], **kw)
+            self.counters[store] += 1
         self.signals.append(sig)
         self.by_name[name] = sig
         return sig
