@@ -182,6 +182,9 @@ def read_description(path: str) -> FmuDescription:
         md = fmpy.read_model_description(path, validate=False)
     except Exception as exc:  # fmpy raises bare Exceptions for schema and XML problems
         raise FmuLoadError(f"{path}: cannot read modelDescription.xml ({str(exc).splitlines()[0]})") from None
+    if md.coSimulation is None and md.modelExchange is None and getattr(md, "scheduledExecution", None) is None:
+        raise FmuLoadError(f"{path}: modelDescription.xml declares neither <CoSimulation> nor <ModelExchange>, "
+                           "so the FMU has no interface to run; re-export it with a co-simulation interface")
     if md.coSimulation is None:
         raise FmuLoadError(f"{path}: the FMU has no co-simulation interface (model exchange only); "
                            "export it for co-simulation")

@@ -32,6 +32,7 @@ from __future__ import annotations
 import ctypes
 import os
 import shutil
+import sys
 import tempfile
 import zipfile
 from ctypes import (POINTER, byref, c_bool, c_char_p, c_double, c_float, c_int, c_int8, c_int16, c_int32,
@@ -169,22 +170,72 @@ class _Extraction:
         self.dir = None
 
 
-def _binary_path(ext: _Extraction, desc: FmuDescription) -> str:
+#: ELF e_machine codes of the machines rtcosim may run on, for messages about binaries
+_ELF_MACHINES = {3: "x86", 40: "ARM", 62: "x86_64", 183: "aarch64", 243: "riscv", 21: "ppc64",
+                 8: "mips", 22: "s390x"}
+_HOST_ELF = {"x86_64": 62, "amd64": 62, "aarch64": 183, "arm64": 183, "i386": 3, "i686": 3, "riscv64": 243,
+             "ppc64le": 21, "ppc64": 21, "s390x": 22}
+
+
+def _platform_names(desc: FmuDescription) -> list[str]:
+    """The binaries/ folder names this machine loads, in the FMU's FMI version."""
     import platform as _pf
 
     machine = _pf.machine().lower()
     if desc.fmi_version.startswith("2"):
-        wanted = ["linux64"]
-    else:
-        wanted = [f"{ {'amd64': 'x86_64', 'arm64': 'aarch64'}.get(machine, machine)}-linux"]
+        return ["linux64"] if sys.maxsize > 2**32 else ["linux32"]
+    return [f"{ {'amd64': 'x86_64', 'arm64': 'aarch64'}.get(machine, machine)}-linux"]
+
+
+def _binary_path(ext: _Extraction, desc: FmuDescription) -> str:
+    wanted = _platform_names(desc)
     bindir = os.path.join(ext.dir, "binaries")
     for folder in wanted:
         candidate = os.path.join(bindir, folder, desc.model_identifier + ".so")
         if os.path.exists(candidate):
             return candidate
-    have = sorted(os.listdir(bindir)) if os.path.isdir(bindir) else []
-    raise FmuLoadError(f"{ext.fmu_path}: no binary for this platform ({wanted[0]}); the FMU has "
-                       f"{', '.join(have) if have else 'no binaries at all'}; ask the supplier for a {wanted[0]} build")
+    have = sorted(d for d in os.listdir(bindir) if os.path.isdir(os.path.join(bindir, d))) \
+        if os.path.isdir(bindir) else []
+    if wanted[0] in have:
+        present = sorted(os.listdir(os.path.join(bindir, wanted[0])))
+        raise FmuLoadError(f"{ext.fmu_path}: binaries/{wanted[0]} has no {desc.model_identifier}.so (the model "
+                           f"identifier of its modelDescription.xml); it holds "
+                           f"{', '.join(present) if present else 'nothing'}; re-export the FMU")
+    raise FmuLoadError(f"{ext.fmu_path}: "
+                       + (f"has binaries for {', '.join(have)}" if have else "has no binaries at all")
+                       + f"; this machine is {wanted[0]}; ask the supplier for a {wanted[0]} build"
+                       + (" (or an FMU with sources)" if not have else ""))
+
+
+def _load_binary(path: str, fmu_path: str):
+    """ctypes.CDLL of the FMU's shared library, after checking that it is an ELF file for
+    this machine: the loader's own message for another architecture is "No such file or
+    directory" or "wrong ELF class", which misleads."""
+    import platform as _pf
+
+    rel = path[path.index("binaries"):] if "binaries" in path else os.path.basename(path)
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(20)
+    except OSError as exc:
+        raise FmuLoadError(f"{fmu_path}: cannot read {rel} ({exc.strerror})") from None
+    if head[:4] != b"\x7fELF" or len(head) < 20:
+        raise FmuLoadError(f"{fmu_path}: {rel} is not a Linux shared library (no ELF header); the binary is for "
+                           "another system; ask the supplier for a Linux build")
+    bits = {1: 32, 2: 64}.get(head[4], 0)
+    machine = int.from_bytes(head[18:20], "little" if head[5] == 1 else "big")
+    host = _HOST_ELF.get(_pf.machine().lower())
+    host_bits = 64 if sys.maxsize > 2**32 else 32
+    if (host is not None and machine != host) or bits != host_bits:
+        what = _ELF_MACHINES.get(machine, f"machine code {machine}")
+        raise FmuLoadError(f"{fmu_path}: {rel} is a {bits}-bit {what} library; this machine is {host_bits}-bit "
+                           f"{_pf.machine()}; ask the supplier for a build for this machine")
+    try:
+        return ctypes.CDLL(path)
+    except OSError as exc:
+        why = str(exc).replace(path, rel)
+        raise FmuLoadError(f"{fmu_path}: cannot load {rel} ({why}); a library it needs may be missing "
+                           "(check with `ldd`)") from None
 
 
 class Slave:
@@ -201,7 +252,7 @@ class Slave:
         self.time: float | None = None
         try:
             self.description = description or read_description(self._ext.dir)
-            self._lib = ctypes.CDLL(_binary_path(self._ext, self.description))
+            self._lib = _load_binary(_binary_path(self._ext, self.description), fmu_path)
             _env_counter[0] += 1
             self._env = _env_counter[0]
             _log_by_env[self._env] = []
