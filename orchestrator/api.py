@@ -14,7 +14,7 @@ What it offers:
 * runs: ``run_system``, ``run_plan``, ``RunOptions``, ``RunResult``, ``Observer``,
   ``ScenarioCheck``; scenarios: ``load_scenario``; inputs from a CSV file (FMPy's
   convention, for ``rtcosim run Model.fmu --input``): ``read_input_csv``;
-* building the bundled FMUs and SSP archives: ``build_tree``;
+* building the bundled FMUs and SSP archives: ``build_tree``; a new SSP from FMUs: ``new_ssp``;
 * TeimOrbit/JSON data files: ``read_file``, ``write_file``, ``check_document``, ``quantity``,
   ``table_si``, ``json_schema_text``, ``write_json_schema``;
 * output files (``orchestrator.outputs``: only over a regular file or nothing, atomically;
@@ -49,6 +49,7 @@ if TYPE_CHECKING:  # the names below, for type checkers and readers; loaded lazi
     from orchestrator.run import (Observer, RunOptions, RunResult, ScenarioCheck, catalog_of, check_run_outputs,
                                   load_plan, run_plan, run_system)
     from orchestrator.ssp import open_system
+    from orchestrator.ssp.writer import NewSspReport, new_ssp
 
 _ERRORS = ["BuildError", "ConfigError", "FmuCallError", "FmuError", "FmuLoadError", "ObserverError", "RtcosimError",
            "RtdbError", "RunErrors", "SimulationError", "ValidationError"]
@@ -70,6 +71,7 @@ _LAZY = {
     "OutputError": "outputs", "check_target": "outputs", "write_atomic": "outputs", "AtomicOutput": "outputs",
     "check_distinct": "outputs", "check_input_file": "outputs", "read_input_bytes": "outputs",
     "check_run_outputs": "run",
+    "new_ssp": "writer", "NewSspReport": "writer",
 }
 
 __all__ = _ERRORS + list(_LAZY) + ["write_json_schema", "evaluate_expectation", "expectation_passes"]
@@ -102,6 +104,8 @@ def _module(key: str):
         from orchestrator.dataaccess import units as m
     elif key == "outputs":
         from orchestrator import outputs as m
+    elif key == "writer":
+        from orchestrator.ssp import writer as m
     else:  # pragma: no cover - _LAZY names only the keys above
         raise KeyError(key)
     return m

@@ -19,7 +19,7 @@ import numpy as np
 from orchestrator.fmi.description import STORE_F64, STORE_I64, STORE_STR
 from orchestrator.outputs import AtomicOutput
 from orchestrator.plan import Signal, SystemPlan
-from rtdb.codec import STR_WORDS, decode_str, format_time
+from rtdb.codec import STR_WORDS, csv_text_cell as _csv_cell, decode_str, format_time
 
 __all__ = ["TickRecorder", "CsvResult", "select_signals"]
 
@@ -37,12 +37,6 @@ def select_signals(plan: SystemPlan, patterns: list[str] | None = None, *, param
         elif parameters or s.causality in ("input", "output", "system_input", "system_output"):
             chosen.append(s)
     return chosen
-
-
-def _csv_cell(text: str) -> str:
-    if text and not any(c in text for c in ',"\r\n') and text.strip() == text:
-        return text
-    return '"' + text.replace('"', '""') + '"'
 
 
 class TickRecorder:

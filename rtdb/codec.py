@@ -34,7 +34,8 @@ import numpy as np
 from rtdb.errors import RtdbError
 
 __all__ = ["STORE_F64", "STORE_I64", "STORE_STR", "decode", "encode_word", "word_value", "parse", "wrap_u64",
-           "tick_time", "format_time", "INTEGER_RANGES", "STR_WORDS", "STR_MAX_BYTES", "encode_str", "decode_str"]
+           "tick_time", "format_time", "INTEGER_RANGES", "STR_WORDS", "STR_MAX_BYTES", "encode_str", "decode_str",
+           "csv_text_cell"]
 
 STORE_F64, STORE_I64, STORE_STR = 0, 1, 2
 #: int64 words per String value (tickloop.h TL_STR_WORDS; checked at load)
@@ -76,6 +77,14 @@ def decode_str(words) -> str:
     raw = np.ascontiguousarray(words, dtype="<i8").tobytes()
     end = raw.find(b"\0")
     return raw[:end if end >= 0 else len(raw)].decode("utf-8", errors="replace")
+
+
+def csv_text_cell(text: str) -> str:
+    """A String value as one CSV cell, the same in every CSV rtcosim writes: quoted when it is
+    empty, has a comma, a quote, a line break or blanks at an end (quotes doubled)."""
+    if text and not any(c in text for c in ',"\r\n') and text.strip() == text:
+        return text
+    return '"' + text.replace('"', '""') + '"'
 
 
 def decode(sig, word) -> object:

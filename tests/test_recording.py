@@ -160,6 +160,9 @@ def test_values_read_back_equal_the_run_csv_bit_for_bit(recorded):
             continue
         sig = rec.signal(name)
         cells = [r[name] for r in rows]
+        if sig.cdr == "string":  # text, as the CSV holds it
+            assert list(rec.values(name)) == cells, name
+            continue
         ref = np.array([float(c) for c in cells]) if sig.cdr == "float64" else \
             np.array([c == "1" for c in cells]) if sig.cdr == "bool" else \
             np.array([int(c) for c in cells], dtype=np.uint64 if sig.cdr == "uint64" else np.int64)

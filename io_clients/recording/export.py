@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from io_clients.recording.errors import RecordingError
+from rtdb.codec import csv_text_cell
 
 __all__ = ["to_csv", "to_mdf", "plot", "compare", "Comparison", "plot_comparison"]
 
@@ -64,6 +65,8 @@ def _column_text(sig, v) -> list[str]:
         return [repr(x) for x in v.tolist()]
     if sig.cdr == "bool":
         return ["1" if x else "0" for x in v.tolist()]
+    if sig.cdr == "string":
+        return [csv_text_cell(x) for x in v.tolist()]
     return [str(x) for x in v.tolist()]
 
 
@@ -285,7 +288,10 @@ def compare(a, b, names=None, *, tol: float = 0.0, rtol: float = 0.0):
         if not len(va):
             out.append(Comparison(n, sa.unit, 0, math.nan, math.nan, None, False, "no common time"))
             continue
-        if sa.cdr != "float64" and sb.cdr != "float64":
+        if sa.cdr == "string" or sb.cdr == "string":  # text: equal or not
+            d = np.where(np.asarray(va, dtype=object) == np.asarray(vb, dtype=object), 0.0, math.inf)
+            ref = np.zeros(len(d))
+        elif sa.cdr != "float64" and sb.cdr != "float64":
             d = (vb.astype(np.int64) - va.astype(np.int64)).astype(np.float64)
             ref = np.abs(va.astype(np.float64))
         else:
@@ -311,7 +317,7 @@ def compare(a, b, names=None, *, tol: float = 0.0, rtol: float = 0.0):
 def plot_comparison(a, b, results, out: str, *, tol: float = 0.0, rtol: float = 0.0, max_panels: int = 8) -> None:
     plt = _pyplot()
     shown = [r for r in results if not r.passed and r.points] + [r for r in results if r.passed and r.points]
-    shown = shown[:max_panels]
+    shown = [r for r in shown if a.signal(r.name).cdr != "string"][:max_panels]  # text is not plotted
     if not shown:
         raise RecordingError(f"{out}: nothing to plot (no signal with common points)")
     times, ia, ib, _ = _aligned(a, b)

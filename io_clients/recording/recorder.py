@@ -171,7 +171,9 @@ class RecordingWriter:
         self.timebase = TimeBase(t0, h)
         self.every = max(1, int(every))
         self.groups = build_groups(signals, group_by=group_by, system=system)
-        self.signals = [s for g in self.groups for s in g.signals]
+        # the table in the catalog's order (the messages order fields by size, see layout)
+        order = {s.name: i for i, s in enumerate(signals)}
+        self.signals = sorted((s for g in self.groups for s in g.signals), key=lambda s: order[s.name])
         kind = writer_compression(compression)
         check_recording_target(path)  # a regular file (or a link to one, written through) or nothing: never a device
         try:

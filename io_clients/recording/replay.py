@@ -37,6 +37,8 @@ class ReplaySource:
         else:  # the run's external inputs: the system's inputs and whatever clients wrote
             written = {e.name for e in rec.events if e.kind == "write"}
             self.names = [s.name for s in rec.signals if s.causality == "system_input" or s.name in written]
+        # input profiles carry numbers: String signals are not replayed
+        self.names = [n for n in self.names if rec.signal(n).cdr != "string"]
         if not self.names:
             raise RecordingError(f"{rec.path}: no recorded signal to replay"
                                  + (f" matches '{pattern}'" if pattern else
