@@ -58,7 +58,7 @@ def _cmd_build(args) -> int:
 def _cmd_info(args) -> int:
     from orchestrator.api import load_plan
 
-    plan = load_plan(args.system, step=args.step, require_stop=False)
+    plan = load_plan(args.system, step=args.step, params=_params(args.param), require_stop=False)
     sysm = plan.system
     if sysm.ssp_version == "fmu":  # a bare FMU: a system of one component made on the fly
         d = plan.components[0].description
@@ -77,20 +77,57 @@ def _cmd_info(args) -> int:
         d = c.description
         print(f"  {c.name:<20} {d.fmi_version:<4} {d.model_identifier:<22} {c.rate:>4} {c.rate * plan.base_step:>10g}"
               f"  {c.worker if c.worker is not None else 'auto'}")
+    ssd_units = {(c.name, k.name): k.unit for c in sysm.components for k in c.connectors if k.unit}
     print("\nsignals:")
     for s in plan.signals:
         if s.causality in ("parameter", "calculatedParameter", "structuralParameter") and not args.all:
             continue
         unit = f"[{s.unit}]" if s.unit else ""
-        print(f"  {s.name:<40} {s.type:<11} {s.causality:<14} {unit}")
+        local = s.name[len(s.owner) + 1:] if s.owner else s.name
+        ssd = ssd_units.get((s.owner, local))
+        ssd = f"  SSD connector [{ssd}]" if s.owner and ssd and ssd != s.unit else ""
+        print(f"  {s.name:<40} {s.type:<11} {s.causality:<14} {unit}{ssd}".rstrip())
+    _print_parameters(plan, show_all=args.all)
     print("\nconnections:")
     for c in plan.components:
-        for t in c.transfers:
-            conv = "" if (t.factor, t.offset) == (1.0, 0.0) else f"  (x{t.factor:g} {t.offset:+g})"
-            print(f"  {t.source} -> {t.target}{conv}")
-        for t in c.post_transfers:
-            print(f"  {t.source} -> {t.target}")
+        for t in (*c.transfers, *c.post_transfers):
+            ua = f" [{t.source_unit}]" if t.source_unit else ""
+            ub = f" [{t.target_unit}]" if t.target_unit else ""
+            print(f"  {t.source}{ua} -> {t.target}{ub}" + (f"  ({t.note})" if t.note else ""))
     return 0
+
+
+def _value_text(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.10g}"
+    if isinstance(value, str):
+        return '"' + value + '"'
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_value_text(v) for v in value) + "]"
+    return str(value)
+
+
+def _print_parameters(plan, *, show_all: bool) -> None:
+    """Every parameter a binding sets (data file, SSV/SSD, --param): the FMU's start and the
+    value set, with where it comes from (the last one wins); with --all the others too."""
+    lines = []
+    for c in plan.components:
+        bound: dict[str, tuple[object, str]] = {}
+        origins = c.parameter_origins or ("",) * len(c.parameters)
+        for (var, value), origin in zip(c.parameters, origins):
+            bound[var.name] = (value, origin)
+        for var in c.description.variables:
+            if var.name in bound:
+                value, origin = bound[var.name]
+                unit = f" {var.unit}" if var.unit else ""
+                lines.append(f"  {c.name + '.' + var.name:<40} start {_value_text(var.start):<12} value "
+                             f"{_value_text(value)}{unit}" + (f"  ({origin})" if origin else ""))
+            elif show_all and var.causality in ("parameter", "structuralParameter"):
+                unit = f" {var.unit}" if var.unit else ""
+                lines.append(f"  {c.name + '.' + var.name:<40} start {_value_text(var.start)}{unit}")
+    if lines:
+        print("\nparameters:" + ("" if show_all else " (set by a binding or --param; --all: every one)"))
+        print("\n".join(lines))
 
 
 def _cmd_validate(args) -> int:
@@ -275,7 +312,8 @@ def register(sub) -> None:
     p = sub.add_parser("info", help="components, rates, signals and connections of a system")
     p.add_argument("system")
     p.add_argument("--step", type=float, help="base communication step [s]")
-    p.add_argument("--all", action="store_true", help="also list parameters")
+    p.add_argument("--all", action="store_true", help="also list every parameter (with its start value)")
+    p.add_argument("--param", action="append", metavar="COMP.VAR=VALUE", help="show the value a run would set")
     p.set_defaults(handler=_cmd_info)
 
     p = sub.add_parser("validate", help="report every problem of a system description at once")

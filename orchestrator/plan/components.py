@@ -80,6 +80,7 @@ class _Assigner:
                  problems: list[str]):
         self.comp, self.d, self.vars, self.units, self.problems = comp, d, vars_, units, problems
         self.assigned: list[tuple[Variable, object]] = []
+        self.origins: list[str] = []  # where each assigned value comes from (for `rtcosim info`)
 
     def assign(self, name, value, unit, origin) -> None:
         comp, problems = self.comp.name, self.problems
@@ -100,6 +101,7 @@ class _Assigner:
             problems.append(f"{origin}: '{comp}.{name}': {exc}")
             return
         self.assigned.append((var, val))
+        self.origins.append(origin)
 
     def assign_text(self, name, text, origin) -> None:
         """A command-line value: a number (or numbers) with an optional unit, "100 km/h",
@@ -132,10 +134,12 @@ class _Assigner:
             self.problems.append(f"{where}: {exc}")
             return
         self.assigned.append((var, tuple(x * f + o for x in val) if var.is_array else val * f + o))
+        self.origins.append(origin)
 
 
-def _parameters(comp, d, vars_, units, sources: ParameterSources, where, problems) -> tuple:
-    """The component's parameter values in the order they are set: data files, SSD, --param."""
+def _parameters(comp, d, vars_, units, sources: ParameterSources, where, problems) -> tuple[tuple, tuple]:
+    """The component's parameter values in the order they are set (data files, SSD, --param),
+    and where each comes from."""
     a = _Assigner(comp, d, vars_, units, problems)
     for pv in sources.data_values.get(comp.name, ()):  # data files first: the SSD's own values win
         a.assign(pv.name, pv.value, pv.unit, pv.where or where)
@@ -143,7 +147,7 @@ def _parameters(comp, d, vars_, units, sources: ParameterSources, where, problem
         a.assign(pv.name, pv.value, pv.unit, pv.where or where)
     for name, text in sources.cli_by_comp.get(comp.name, []):
         a.assign_text(name, text, f"--param {comp.name}.{name}")
-    return tuple(a.assigned)
+    return tuple(a.assigned), tuple(a.origins)
 
 
 def _is_number(token: str) -> bool:
@@ -179,7 +183,7 @@ def plan_component(comp: Component, d: FmuDescription, h: float, vars_: dict[str
     """One component's plan: rate (and whether the FMU can take that step), parameters, I/O."""
     k = rate_multiple(comp, h, where, problems)
     check_step_fits(comp.name, d, k * h, where, problems, notes)
-    parameters = _parameters(comp, d, vars_, units, sources, where, problems)
+    parameters, origins = _parameters(comp, d, vars_, units, sources, where, problems)
     return ComponentPlan(comp.name, comp.source, d, k, comp.worker, _io(comp.name, d, table, "input"),
                          _io(comp.name, d, table, "output"), parameters, tuple(transfers[comp.name]),
-                         tuple(post[comp.name]))
+                         tuple(post[comp.name]), parameter_origins=origins)

@@ -142,13 +142,34 @@ def _apply_transformation(kind, sa, sb, va, vb, con, where, problems):
     return kind, factor, offset, mapping
 
 
-def _unit_conversion(sa, sb, va, vb, key_a, key_b, ssd_unit, descriptions, units: SystemUnits) -> tuple[float, float]:
-    """(factor, offset) from the source's unit to the target's: the FMU's unit, else the
-    SSD connector's, else the signal's. Raises UnitError."""
-    ua = (va.unit if va else None) or ssd_unit.get(key_a) or sa.unit
-    ub = (vb.unit if vb else None) or ssd_unit.get(key_b) or sb.unit
+def _end_units(sa, sb, va, vb, key_a, key_b, ssd_unit) -> tuple[str | None, str | None]:
+    """The units of a connection's ends: the FMU's unit, else the SSD connector's, else the signal's."""
+    return ((va.unit if va else None) or ssd_unit.get(key_a) or sa.unit,
+            (vb.unit if vb else None) or ssd_unit.get(key_b) or sb.unit)
+
+
+def _unit_conversion(sa, sb, ua, ub, descriptions, units: SystemUnits) -> tuple[float, float]:
+    """(factor, offset) from the source's unit ``ua`` to the target's ``ub``. Raises UnitError."""
     return units.convert(ua, ub, descriptions[sa.owner].units if sa.owner in descriptions else (),
                          descriptions[sb.owner].units if sb.owner in descriptions else ())
+
+
+def _describe(con, kind, ua, ub, conv, suppressed) -> str:
+    """What a connection does to the value, for `rtcosim info`: its unit conversion and its
+    SSP transformation, in the order they apply ("" when it copies the value)."""
+    parts = []
+    if suppressed:
+        parts.append(f"unit conversion {ua} -> {ub} suppressed")
+    elif conv != (1.0, 0.0):
+        parts.append(f"unit {ua} -> {ub}: x{conv[0]:.10g}" + (f" {conv[1]:+.10g}" if conv[1] else ""))
+    tr = con.transformation
+    if tr is not None and kind != X_COPY_STR:
+        if tr.kind == "linear":
+            parts.append(f"linear: x{tr.factor:.10g}" + (f" {tr.offset:+.10g}" if tr.offset else ""))
+        else:
+            pairs = ", ".join(f"{x}->{y}" for x, y in tr.mapping)
+            parts.append(f"{tr.kind.replace('_', ' ')}: {pairs}")
+    return "; ".join(parts)
 
 
 def compile_connections(system: SystemStructure, table: SignalTable, comp_vars: dict[str, dict[str, Variable]],
@@ -228,14 +249,20 @@ def _compile_one(con, where, endpoints: _Endpoints, driven, ssd_unit, descriptio
     if kind is None:
         return None
     kind, factor, offset, mapping = _apply_transformation(kind, sa, sb, va, vb, con, where, problems)
+    ua, ub = _end_units(sa, sb, va, vb, key_a, key_b, ssd_unit)
+    conv, suppressed = (1.0, 0.0), False
     if kind in (X_LIN_F64, X_I64_TO_F64, X_LIN_I64):
         try:
-            cf, co = _unit_conversion(sa, sb, va, vb, key_a, key_b, ssd_unit, descriptions, units)
+            cf, co = _unit_conversion(sa, sb, ua, ub, descriptions, units)
         except UnitError as exc:
             problems.append(f"{where}: connection {sa.name} -> {sb.name}: incompatible units: {exc}")
             return None
         if getattr(con, "suppress_unit_conversion", False) and con.transformation is not None:
+            suppressed = (cf, co) != (1.0, 0.0)
             cf, co = 1.0, 0.0  # SSP: the transformation replaces the unit conversion
+        conv = (cf, co)
         # SSP: convert to the target's unit first, then apply the transformation
         factor, offset = factor * cf, factor * co + offset
-    return Transfer(kind, sa.slot, sb.slot, factor, offset, mapping, sa.name, sb.name), sa, sb
+    note = _describe(con, kind, ua, ub, conv, suppressed)
+    return Transfer(kind, sa.slot, sb.slot, factor, offset, mapping, sa.name, sb.name, note=note,
+                    source_unit=ua, target_unit=ub), sa, sb

@@ -50,6 +50,9 @@ class Transfer:
     mapping: tuple[tuple[int, int], ...] = ()
     source: str = ""  # signal names, for messages
     target: str = ""
+    note: str = ""  # what it does to the value: unit conversion, SSP transformation (rtcosim info)
+    source_unit: str | None = None  # the units of its ends, as the conversion read them
+    target_unit: str | None = None
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,7 @@ class ComponentPlan:
     #   FMI 3 array (var.is_array) is a tuple of all its elements, row-major (Slave.set_array)
     transfers: tuple[Transfer, ...]  # into this component's inputs, before its step
     post_transfers: tuple[Transfer, ...] = ()  # into root outputs, after its commit
+    parameter_origins: tuple[str, ...] = ()  # where each of ``parameters`` comes from (file:line, --param)
 
 
 @dataclass(frozen=True)
