@@ -98,6 +98,7 @@ void tl_sync_init(sync_t *y) {
     memset(y, 0, sizeof *y);
     y->go = -1;
     y->hist_consumed = -1;
+    y->end_go = -1;
     for (int i = 0; i < TL_MAX_WORKERS; i++) y->w[i].done = y->w[i].progress = -1;
 }
 
@@ -157,6 +158,13 @@ struct tl_engine {
     int32_t n_prof;
     /* publisher (cont.): the forced flags, copied inside the same seqlock write */
     uint8_t *pub_forced_f64, *pub_forced_i64;
+    /* coordinator with remote multi-rate slaves: the store after the commit phase of the
+     * last rewind_cap ticks, so a remote slave that ended the simulation part-way through
+     * its step (found out after the coordinator went past that tick) ends the run at the
+     * tick it reached with the rows a single process gives (see ended_at) */
+    double *rewind_f64;
+    int64_t *rewind_i64, *rewind_ticks;
+    int64_t rewind_cap;
 };
 typedef struct tl_engine engine_t;
 
@@ -396,6 +404,28 @@ static inline bool commits_at(const engine_t *e, const slave_t *s, int64_t n) {
     return n >= s->k && n % s->k == 0 && n <= e->n_end;
 }
 
+/* Coordinator: wait until worker w has made its commits of tick n, or reports that one of
+ * its slaves ended the simulation at a tick <= n (its commit then waits for end_go). */
+static int wait_commit_or_end(engine_t *e, int w, int64_t n) {
+    sync_t *y = e->sync;
+    volatile int64_t *done = &y->w[w].done, *end = &y->w[w].end_tick;
+    int64_t spin_until = now_ns() + e->spin_ns;
+    for (;;) {
+        if (__atomic_load_n(done, __ATOMIC_ACQUIRE) >= n) return 0;
+        int64_t m = __atomic_load_n(end, __ATOMIC_ACQUIRE);
+        if (m > 0 && m <= n) return 0;
+        if (y->stop) return -1;
+        for (int v = 0; v < e->n_workers; v++)
+            if (y->w[v].state == TL_WORKER_FAILED || y->w[v].state == TL_WORKER_TERMINATED) return -1;
+        if (now_ns() < spin_until) continue;
+        int32_t seen = __atomic_load_n(&y->done_futex, __ATOMIC_SEQ_CST);
+        __atomic_fetch_add(&y->done_waiters, 1, __ATOMIC_SEQ_CST);
+        if (__atomic_load_n(done, __ATOMIC_ACQUIRE) < n && __atomic_load_n(end, __ATOMIC_ACQUIRE) <= 0 && !y->stop)
+            futex_wait(&y->done_futex, seen, 2000000);
+        __atomic_fetch_sub(&y->done_waiters, 1, __ATOMIC_SEQ_CST);
+    }
+}
+
 /* dir 0: input batch (set before the step); dir 1: output batch (get after the step). */
 int32_t tl_add_batch(engine_t *e, int32_t idx, int32_t dir, int32_t version, int32_t wire, void *fn, int64_t n,
                      const uint32_t *vrs, const int64_t *slots) {
@@ -506,6 +536,9 @@ void tl_destroy(engine_t *e) {
     }
     free(e->s);
     free(e->maps);
+    free(e->rewind_f64);
+    free(e->rewind_i64);
+    free(e->rewind_ticks);
     free(e);
 }
 
@@ -543,10 +576,8 @@ static int wait_remote_commits(engine_t *e, int64_t n) {
     if (!e->sync) return 0;
     for (int i = 0; i < e->n_slaves; i++) {
         slave_t *s = &e->s[i];
-        if (s->worker != e->me && commits_at(e, s, n)) {
-            sync_t *y = e->sync;
-            if (wait_ge(e, &y->w[s->worker].done, n, &y->done_futex, &y->done_waiters, true)) return -1;
-        }
+        if (s->worker != e->me && commits_at(e, s, n))
+            if (wait_commit_or_end(e, s->worker, n)) return -1;
     }
     return 0;
 }
@@ -630,14 +661,19 @@ static void transfer(engine_t *e, const xfer_t *list, int count) {
     }
 }
 
-/* Did a terminating step complete to its end tick n + k? lastSuccessfulTime within 1e-9
- * (relative) of t_(n+k). A step that ended anywhere else (its start, or part-way) ends the
- * run at the tick the step began, dropping the step (TL_ST_TERMINATED). */
-static bool reached_step_end(const engine_t *e, const slave_t *s, int64_t n, double last) {
-    double t_end = e->t0 + (double)(n + s->k) * e->h;
-    double tol = 1e-9 * (t_end < 0 ? (-t_end > 1.0 ? -t_end : 1.0) : (t_end > 1.0 ? t_end : 1.0));
-    double d = last - t_end;
-    return d <= tol && d >= -tol;
+/* The tick m in (n, n + k] a terminating step reached: lastSuccessfulTime within 1e-9
+ * (relative) of t_m (a rate-k slave may end part-way through its step, on a base tick);
+ * -1 when it ended anywhere else (its start, or between ticks): then the run ends at the
+ * tick the step began, dropping the step (TL_ST_TERMINATED). */
+static int64_t reached_tick(const engine_t *e, const slave_t *s, int64_t n, double last) {
+    double steps = (last - e->t0) / e->h;
+    if (!(steps > (double)n && steps < (double)(n + s->k) + 0.5)) return -1;
+    int64_t m = (int64_t)(steps + 0.5);
+    if (m <= n || m > n + s->k) return -1;
+    double t_m = e->t0 + (double)m * e->h;
+    double tol = 1e-9 * (t_m < 0 ? (-t_m > 1.0 ? -t_m : 1.0) : (t_m > 1.0 ? t_m : 1.0));
+    double d = last - t_m;
+    return (d <= tol && d >= -tol) ? m : -1;
 }
 
 static int start_slave(engine_t *e, slave_t *s, int64_t n) {
@@ -655,14 +691,14 @@ static int start_slave(engine_t *e, slave_t *s, int64_t n) {
     if (cost > s->cost_max_ns) s->cost_max_ns = cost;
     s->steps++;
     e->fail_last_time = last;
-    bool ended = st == TL_ST_TERMINATED && reached_step_end(e, s, n, last);
+    int64_t m = st == TL_ST_TERMINATED ? reached_tick(e, s, n, last) : -1;
+    bool ended = m > 0;
     if (st > TL_ST_WARNING && !ended) return st;
     for (int j = 0; j < s->n_out; j++)
         if ((st = s->out[j].call(&s->out[j], e, s->inst)) > TL_ST_WARNING) return st;
-    s->commit_tick = n + s->k;
-    if (ended) { /* the completed step commits as usual; the run ends at its end tick */
+    s->commit_tick = ended ? m : n + s->k;
+    if (ended) { /* the step commits at the tick it reached; the run ends there */
         s->ended = 1;
-        int64_t m = n + s->k;
         if (e->end_tick <= 0 || m < e->end_tick) {
             e->end_tick = m;
             e->end_slave = (int32_t)(s - e->s);
@@ -689,11 +725,58 @@ static bool ended_at(engine_t *e, int64_t n) {
             }
         }
     if (!best) return false;
+    if (e->sync && !(e->end_tick > 0 && e->end_tick == best)) {
+        /* a remote slave ended at best: if this coordinator went past it (it learnt of the
+         * end late), put the store back as it was after best's commits and drop the
+         * history rows from best on; then let that worker commit its completed step */
+        sync_t *y = e->sync;
+        if (best < n) {
+            int64_t slot = e->rewind_cap ? best % e->rewind_cap : 0;
+            if (e->rewind_cap && e->rewind_ticks[slot] == best) {
+                memcpy(e->f64, e->rewind_f64 + slot * e->n_pub_f64, (size_t)e->n_pub_f64 * sizeof(double));
+                memcpy(e->i64, e->rewind_i64 + slot * e->n_pub_i64, (size_t)e->n_pub_i64 * sizeof(int64_t));
+                if (e->hist) __atomic_store_n(e->hist_head, *e->hist_head - (uint64_t)(n - best), __ATOMIC_RELEASE);
+                if (e->ticks_done) *e->ticks_done = best;
+            } else {
+                best = n; /* no copy of that tick (cannot happen with a publisher): end here */
+            }
+        }
+        __atomic_store_n(&y->end_go, best, __ATOMIC_RELEASE);
+        bump(&y->go_futex, &y->go_waiters);
+        for (int w = 0; w < e->n_workers; w++) {
+            int64_t m = __atomic_load_n(&y->w[w].end_tick, __ATOMIC_ACQUIRE);
+            if (w != e->me && m > 0 && m <= best)
+                if (wait_ge(e, &y->w[w].done, m, &y->done_futex, &y->done_waiters, false)) break;
+        }
+    }
     e->fail_slave = who;
     e->fail_status = TL_ST_ENDED;
     e->fail_tick = best;
     e->fail_last_time = last;
     return true;
+}
+
+/* Coordinator with remote multi-rate slaves: keep the store of tick n after its commit
+ * phase (see rewind_* in the engine). Allocated at the first call. */
+static void keep_for_rewind(engine_t *e, int64_t n) {
+    if (!e->sync || e->me != 0 || !e->pub_seq) return;
+    if (!e->rewind_ticks) {
+        int64_t cap = 0;
+        for (int i = 0; i < e->n_slaves; i++)
+            if (e->s[i].worker != e->me && e->s[i].k > cap) cap = e->s[i].k;
+        if (cap < 2) { e->rewind_cap = -1; return; } /* rate-1 remote slaves cannot end past a tick */
+        e->rewind_f64 = malloc((size_t)(cap * (e->n_pub_f64 > 0 ? e->n_pub_f64 : 1)) * sizeof(double));
+        e->rewind_i64 = malloc((size_t)(cap * (e->n_pub_i64 > 0 ? e->n_pub_i64 : 1)) * sizeof(int64_t));
+        e->rewind_ticks = malloc((size_t)cap * sizeof(int64_t));
+        if (!e->rewind_f64 || !e->rewind_i64 || !e->rewind_ticks) { e->rewind_cap = -1; return; }
+        for (int64_t i = 0; i < cap; i++) e->rewind_ticks[i] = -1;
+        e->rewind_cap = cap;
+    }
+    if (e->rewind_cap <= 0) return;
+    int64_t slot = n % e->rewind_cap;
+    memcpy(e->rewind_f64 + slot * e->n_pub_f64, e->f64, (size_t)e->n_pub_f64 * sizeof(double));
+    memcpy(e->rewind_i64 + slot * e->n_pub_i64, e->i64, (size_t)e->n_pub_i64 * sizeof(int64_t));
+    e->rewind_ticks[slot] = n;
 }
 
 static void apply_profiles(engine_t *e, int64_t n);
@@ -820,6 +903,7 @@ int64_t tl_run(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *atte
         n++;
         tl_commit(e, n);
         if (wait_remote_commits(e, n)) { take_remote_fail(e); return TL_RUN_FAILED; }
+        if (e->rewind_cap >= 0) keep_for_rewind(e, n);
         if (e->stats) stat_add(e->stats, now_ns() - t0);
         if (e->ticks_done) *e->ticks_done = n;
         if (ended_at(e, n)) return TL_RUN_FAILED;
@@ -855,6 +939,7 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
         n++;
         tl_commit(e, n);
         if (wait_remote_commits(e, n)) { take_remote_fail(e); return TL_RUN_FAILED; }
+        if (e->rewind_cap >= 0) keep_for_rewind(e, n);
         int64_t done = now_ns();
         int64_t turnaround = done - release;
         bool missed = done > release + period_ns;
@@ -909,7 +994,11 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
     wslot_t *me = &y->w[e->me];
     for (int64_t n = n_from; n <= n_to; n++) {
         if (any_local(e, n, true)) {
-            if (wait_ge(e, &y->go, n - 1, &y->go_futex, &y->go_waiters, false)) return TL_RUN_FAILED;
+            /* the tick a slave of ours ended at: committed once the coordinator says so
+             * (end_go), having put the store back to that tick if it had gone past it */
+            bool at_end = e->end_tick > 0 && n == e->end_tick;
+            if (wait_ge(e, at_end ? &y->end_go : &y->go, at_end ? n : n - 1, &y->go_futex, &y->go_waiters, false))
+                return TL_RUN_FAILED;
             tl_commit(e, n);
             __atomic_store_n(&me->done, n, __ATOMIC_RELEASE);
             bump(&y->done_futex, &y->done_waiters);
@@ -919,7 +1008,8 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
             }
         }
         if (n == n_to || !any_local(e, n, false)) {
-            __atomic_store_n(&me->progress, n, __ATOMIC_RELEASE);
+            /* after an end, rows past the last step may yet be rewound: no progress */
+            if (e->end_tick <= 0) __atomic_store_n(&me->progress, n, __ATOMIC_RELEASE);
             continue;
         }
         if (y->rt_period > 0 && __atomic_load_n(&y->go, __ATOMIC_ACQUIRE) < n) {
@@ -950,9 +1040,10 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
                 me->fail_tick = e->end_tick;
                 me->fail_last_time = e->end_last_time;
                 __atomic_store_n(&me->end_tick, e->end_tick, __ATOMIC_RELEASE);
+                bump(&y->done_futex, &y->done_waiters); /* a coordinator waiting for our commit learns of it */
             }
         }
-        __atomic_store_n(&me->progress, n, __ATOMIC_RELEASE);
+        if (e->end_tick <= 0) __atomic_store_n(&me->progress, n, __ATOMIC_RELEASE);
     }
     return n_to;
 }

@@ -22,7 +22,7 @@
 #include <stdint.h>
 
 /* Bump when a struct, a constant's meaning or a signature changes incompatibly. */
-#define TL_ABI_VERSION 3
+#define TL_ABI_VERSION 4
 
 /* ---- wire types: how a value crosses the FMI C API (fmi/description.py) ------------ */
 #define TL_WIRE_F64 0
@@ -130,7 +130,10 @@ typedef struct {
     volatile int64_t rt_n0;
     volatile int64_t rt_period;
     volatile int64_t rt_spin;
-    int64_t pad3[3];
+    /* a worker whose slave ended the simulation at end_tick commits that tick only once
+     * the coordinator has set end_go to it (after rewinding the store if it ran past) */
+    volatile int64_t end_go;
+    int64_t pad3[2];
     tl_wslot_t w[TL_MAX_WORKERS];
 } tl_sync_t;
 
