@@ -165,3 +165,35 @@ def test_an_over_long_string_parameter_is_a_one_line_error(strings_ssd):
     assert proc.returncode != 0
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and f"a.{strings_ssd.param}" in lines[0] and "at most 255 bytes" in lines[0], proc.stderr
+
+
+@pytest.mark.parametrize("workers", ["0", "2"])
+def test_an_over_long_string_output_fails_the_run_in_one_line(tmp_path, test_fmus, workers):
+    """Repeat: out = text repeated n times; n follows the Counter (0, 1, 2, ... per 0.1 s step)
+    and text is 16 bytes, so out is 16 n bytes: 240 at n = 15 (fits), 256 in the step from
+    t = 1.6 s (n = 16), which fails the run; the rows before it are kept."""
+    import tests.test_cli as tc
+
+    for name in ("Counter", "Repeat"):
+        shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
+    conns = {"Repeat.fmu": [("n", "input", "Integer"), ("text", "input", "String"), ("out", "output", "String")]}
+    old = dict(tc.CONNECTORS)
+    tc.CONNECTORS.update(conns)
+    try:
+        ssd = write_ssd(tmp_path, "rep", [component("c", "Counter.fmu"), component("r", "Repeat.fmu")],
+                        [("c", "count", "r", "n")], h=0.1, stop=3.0)
+    finally:
+        tc.CONNECTORS.clear()
+        tc.CONNECTORS.update(old)
+    out = tmp_path / "rep.csv"
+    proc = rtcosim("run", ssd, "--param", "r.text=0123456789abcdef", "--out", out, "--workers", workers)
+    assert proc.returncode == 4
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert errors == ["error: component 'r' gave a String output (r.out) longer than 255 bytes in its step from "
+                      "t=1.6 s; rtcosim holds at most 255 bytes of UTF-8 per String signal"]
+    rows = read_csv(out)
+    assert float(rows[-1]["time"]) == pytest.approx(1.6)
+    # the output committed at a tick is the step's from the tick before (the contract): its n
+    n = [int(r["r.n"]) for r in rows]
+    assert [len(r["r.out"]) for r in rows] == [16 * k for k in [n[0]] + n[:-1]]
+    assert max(len(r["r.out"]) for r in rows) == 240

@@ -82,9 +82,9 @@ def string_too_long(plan: SystemPlan, idx: int, tick: int) -> str:
     """The one-line error of a String output longer than the database holds."""
     comp = plan.components[idx]
     names = ", ".join(sig.name for _var, sig in comp.outputs if sig.store == STORE_STR)
-    return (f"component '{comp.name}' gave a String output ({names}) longer than {STR_MAX_BYTES} bytes at "
-            f"t={plan.tick_time(tick):.6g} s; rtcosim holds at most {STR_MAX_BYTES} bytes of UTF-8 per String "
-            "signal")
+    return (f"component '{comp.name}' gave a String output ({names}) longer than {STR_MAX_BYTES} bytes in its "
+            f"step from t={plan.tick_time(tick):.6g} s; rtcosim holds at most {STR_MAX_BYTES} bytes of UTF-8 per "
+            "String signal")
 
 
 class Engine:

@@ -18,7 +18,7 @@ SOURCE_DIR = Path(__file__).resolve().parent
 FMU_NAMES = (
     "Gain", "Integrator", "Counter", "Feedthrough", "Faulty", "FixedStep", "Loop",
     "Gain3", "Integrator3", "Feedthrough3", "Faulty3", "FixedStep3",
-    "TireParams", "TableParams3", "Latch", "Latch3", "Substep3",
+    "TireParams", "TableParams3", "Latch", "Latch3", "Substep3", "Repeat",
 )
 
 
