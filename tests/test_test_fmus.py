@@ -23,7 +23,7 @@ from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
-FMI2_NAMES = ["Gain", "Integrator", "Counter", "Feedthrough", "Faulty", "FixedStep", "Loop", "TireParams", "Latch"]
+FMI2_NAMES = ["Gain", "Integrator", "Counter", "Feedthrough", "Faulty", "FixedStep", "Loop", "TireParams", "Latch", "Repeat"]
 FMI3_NAMES = ["Gain3", "Integrator3", "Feedthrough3", "Faulty3", "FixedStep3", "TableParams3", "Latch3", "Substep3"]
 ALL_NAMES = FMI2_NAMES + FMI3_NAMES
 
