@@ -49,7 +49,7 @@ if TYPE_CHECKING:  # the names below, for type checkers and readers; loaded lazi
     from orchestrator.run import (Observer, RunOptions, RunResult, ScenarioCheck, catalog_of, check_run_outputs,
                                   load_plan, run_plan, run_system)
     from orchestrator.ssp import open_system
-    from orchestrator.ssp.writer import NewSspReport, new_ssp
+    from orchestrator.ssp_new import NewSspReport, new_ssp
 
 _ERRORS = ["BuildError", "ConfigError", "FmuCallError", "FmuError", "FmuLoadError", "ObserverError", "RtcosimError",
            "RtdbError", "RunErrors", "SimulationError", "ValidationError"]
@@ -105,7 +105,7 @@ def _module(key: str):
     elif key == "outputs":
         from orchestrator import outputs as m
     elif key == "writer":
-        from orchestrator.ssp import writer as m
+        from orchestrator import ssp_new as m
     else:  # pragma: no cover - _LAZY names only the keys above
         raise KeyError(key)
     return m

@@ -1,4 +1,5 @@
-"""``rtcosim ssp new``: an SSP 2.0 archive made from FMUs, for the integrator to edit.
+"""``rtcosim ssp new``: an SSP 2.0 archive made from FMUs, for the integrator to edit (above
+the plan and the run in the layers: it reads the FMUs and plans what it wrote).
 
     report = new_ssp("sys.ssp", ["a.fmu", "b.fmu"], connect="auto", force=False)
 
