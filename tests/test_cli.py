@@ -168,7 +168,7 @@ def test_fmu_without_a_binary_for_this_platform_lists_what_it_has(fmu_dir, tmp_p
     ssd = write_ssd(fmu_dir, "win", [component("g", "GainWin.fmu")], [])
     proc = rtcosim("run", ssd)
     assert proc.returncode == 3
-    assert "no binary for this platform" in proc.stderr and "win64" in proc.stderr
+    assert "has binaries for win64; this machine is linux64" in proc.stderr
 
 
 def test_failing_fmu_stops_the_run_and_keeps_results(fmu_dir):

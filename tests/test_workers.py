@@ -204,17 +204,19 @@ def test_parameter_values_in_the_store_do_not_depend_on_worker_start_order(chain
         assert out.read_bytes() == ref.read_bytes(), k
 
 
-def test_components_exchanging_strings_step_in_the_coordinating_worker(tmp_path, test_fmus):
+def test_components_exchanging_strings_may_step_in_any_worker(tmp_path, test_fmus):
+    # Strings live in the shared int64 store (rtdb.codec STR_WORDS), so a and b may step in
+    # different workers; the rows are those of --workers 0
     for name in ("Feedthrough", "Counter"):
         shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
     conns = [("a", "String_out", "b", "String_in")]
-    comps = [component("a", "Feedthrough.fmu"), component("b", "Feedthrough.fmu"), component("c", "Counter.fmu"),
-             component("d", "Counter.fmu")]
-    ssd = write_ssd(tmp_path, "strs", comps, conns, h=0.1, stop=0.5)
-    proc = rtcosim("run", ssd, "--workers", "2", "--param", "a.String_in=hi")
-    assert proc.returncode == 0, proc.stderr
-    assert "a->1" in proc.stderr and "b->1" in proc.stderr
-    bad = write_ssd(tmp_path, "strs2", [component("a", "Feedthrough.fmu"), _annotated("Feedthrough.fmu", "b", 2)],
-                    conns, h=0.1, stop=0.5)
-    proc = rtcosim("run", bad, "--workers", "2")
-    assert proc.returncode == 2 and "exchanges String signals" in proc.stderr
+    spread = write_ssd(tmp_path, "strs2", [_annotated("Feedthrough.fmu", "a", 1), _annotated("Feedthrough.fmu", "b", 2),
+                                           component("c", "Counter.fmu")], conns, h=0.1, stop=0.5)
+    texts = []
+    for workers in ("0", "2"):
+        out = tmp_path / f"s{workers}.csv"
+        proc = rtcosim("run", spread, "--workers", workers, "--param", "a.String_in=hi", "--out", out)
+        assert proc.returncode == 0, proc.stderr
+        texts.append(out.read_text())
+        assert {r["b.String_out"] for r in read_csv(out)} == {"hi"}
+    assert texts[0] == texts[1]
