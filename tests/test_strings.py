@@ -197,3 +197,19 @@ def test_an_over_long_string_output_fails_the_run_in_one_line(tmp_path, test_fmu
     n = [int(r["r.n"]) for r in rows]
     assert [len(r["r.out"]) for r in rows] == [16 * k for k in [n[0]] + n[:-1]]
     assert max(len(r["r.out"]) for r in rows) == 240
+
+
+def test_engine_refuses_an_over_long_string_when_written(test_fmus):
+    """The Engine's own write (scripts, the bench API) refuses at once, like the database."""
+    from orchestrator.engine.simulation import Engine
+    from orchestrator.plan import build_plan
+    from tests.test_engine import comp, system
+
+    plan = build_plan(system([comp("a", test_fmus["Feedthrough"])], h=0.1, stop=0.3))
+    with Engine(plan) as engine:
+        engine.initialize()
+        with pytest.raises(ValueError, match="at most 255 bytes"):
+            engine.write("a.String_in", "x" * 256)
+        engine.write("a.String_in", "ü" * 127)  # 254 bytes
+        engine.advance(1)
+        assert engine.read("a.String_out") == "ü" * 127

@@ -172,11 +172,22 @@ class Engine:
             raise ValueError(f"cannot set {reason}")
         if (self.forced_f64 if s.store == STORE_F64 else self.forced_i64)[s.slot]:
             raise ValueError(f"cannot set '{name}': an override holds it; release it first")
-        self._queue.append(WriteEvent(-1, name, coerce_signal_value(value, s), "write"))
+        self._queue.append(WriteEvent(-1, name, self._checked(s, value), "write"))
 
     def override(self, name: str, value) -> None:
         s = self.signal(name)
-        self._queue.append(WriteEvent(-1, name, coerce_signal_value(value, s), "override"))
+        self._queue.append(WriteEvent(-1, name, self._checked(s, value), "override"))
+
+    @staticmethod
+    def _checked(s, value):
+        """The value as the signal's type; a String must fit its slot (refused now, not when applied)."""
+        value = coerce_signal_value(value, s)
+        if s.store == STORE_STR:
+            try:
+                encode_str(s, value)
+            except RtdbError as exc:
+                raise ValueError(str(exc)) from None
+        return value
 
     def release(self, name: str) -> None:
         self.signal(name)
