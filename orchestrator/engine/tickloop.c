@@ -759,7 +759,8 @@ static bool ended_at(engine_t *e, int64_t n) {
 /* Coordinator with remote multi-rate slaves: keep the store of tick n after its commit
  * phase (see rewind_* in the engine). Allocated at the first call. */
 static void keep_for_rewind(engine_t *e, int64_t n) {
-    if (!e->sync || e->me != 0 || !e->pub_seq) return;
+    if (!e->sync || e->me != 0) { e->rewind_cap = -1; return; } /* one process: ends are never late */
+    if (!e->pub_seq) return;
     if (!e->rewind_ticks) {
         int64_t cap = 0;
         for (int i = 0; i < e->n_slaves; i++)
