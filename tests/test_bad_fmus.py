@@ -120,8 +120,8 @@ def test_a_system_names_the_bad_fmu(tmp_path, test_fmus):
     from tests.test_cli import component, write_ssd
 
     shutil.copy(test_fmus["Gain"], tmp_path / "Gain.fmu")
-    rezip(test_fmus["Gain"], tmp_path / "Integrator.fmu",
+    rezip(test_fmus["Gain"], tmp_path / "Foreign.fmu",
           rename=lambda n: n.replace("binaries/linux64/", "binaries/win64/"))
-    ssd = write_ssd(tmp_path, "bad", [component("g", "Gain.fmu"), component("i", "Integrator.fmu")], [])
+    ssd = write_ssd(tmp_path, "bad", [component("g", "Gain.fmu"), component("i", "Foreign.fmu")], [])
     line = one_line_error(rtcosim("run", ssd, "--no-rtdb", "--workers", "0"))
-    assert "Integrator.fmu" in line and "win64" in line
+    assert "component 'i'" in line and "Foreign.fmu" in line and "win64" in line

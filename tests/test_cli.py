@@ -166,9 +166,10 @@ def test_fmu_without_a_binary_for_this_platform_lists_what_it_has(fmu_dir, tmp_p
             name = item.filename.replace("binaries/linux64/", "binaries/win64/").replace(".so", ".dll")
             zout.writestr(name, data)
     ssd = write_ssd(fmu_dir, "win", [component("g", "GainWin.fmu")], [])
-    proc = rtcosim("run", ssd)
-    assert proc.returncode == 3
-    assert "has binaries for win64; this machine is linux64" in proc.stderr
+    for cmd in ("validate", "run"):  # found before anything is loaded: a problem of the files (exit 2)
+        proc = rtcosim(cmd, ssd)
+        assert proc.returncode == 2
+        assert "has binaries for win64; this machine is linux64" in proc.stderr
 
 
 def test_failing_fmu_stops_the_run_and_keeps_results(fmu_dir):

@@ -38,11 +38,13 @@ def other_machine(data: bytes) -> bytes:
 SO = "binaries/linux64/Gain.so"
 CASES = {
     "zip-slip": (dict(extra={"../../evil.txt": b"x"}), "archive member '../../evil.txt' would land outside"),
-    "not-elf": (dict(change={SO: lambda d: (SO, b"\x7fELF short")}), "binaries/linux64/Gain.so is not an ELF shared"),
+    "not-elf": (dict(change={SO: lambda d: (SO, b"\x7fELF short")}),
+                "binaries/linux64/Gain.so is not a Linux shared library (no ELF header)"),
     "arch": (dict(change={SO: lambda d: (SO, other_machine(d))}),
-             f"is built for {'aarch64' if HOST == 'x86_64' else 'x86_64'} (64-bit), this machine is {HOST}"),
+             f"is a 64-bit {'aarch64' if HOST == 'x86_64' else 'x86_64'} library; this machine is 64-bit"),
     "identifier": (dict(change={SO: lambda d: ("binaries/linux64/gain_v2.so", d)}),
-                   "binaries/linux64/ has gain_v2.so but no Gain.so (the modelIdentifier)"),
+                   "binaries/linux64 has no Gain.so (the model identifier of its modelDescription.xml); it holds "
+                   "gain_v2.so"),
 }
 
 

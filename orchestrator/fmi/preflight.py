@@ -2,7 +2,8 @@
 member out of the extraction folder, size limits) and the binary for this platform (there,
 named after the modelIdentifier, an ELF shared object of this machine's class and
 architecture). ``build_plan`` runs it for every component, so ``rtcosim validate`` refuses
-what ``rtcosim run`` would refuse when it loads the FMU, and both say the same thing.
+what ``rtcosim run`` would refuse when it loads the FMU; the slave (``fmi.slave``) uses the
+same message functions when it loads, so both say the same thing.
 
 Nothing is extracted and nothing is loaded: on a HIL bench even a library's constructors
 may drive hardware, so only the file's bytes are read.
@@ -12,22 +13,58 @@ from __future__ import annotations
 import os
 import platform
 import posixpath
-import struct
+import sys
 import zipfile
 
 from orchestrator.fmi.description import FmuDescription
 
-__all__ = ["check_fmu_file", "platform_folders", "MAX_FMU_BYTES"]
+__all__ = ["check_fmu_file", "platform_folders", "missing_binary_problem", "elf_problem", "MAX_FMU_BYTES"]
 
 MAX_FMU_BYTES = 2 << 30  # extraction limit for one FMU archive (as fmi.slave)
-_ELF_MACHINES = {3: "i386", 40: "arm", 62: "x86_64", 183: "aarch64", 243: "riscv64", 8: "mips", 21: "ppc64"}
-_HOST_MACHINE = {"amd64": "x86_64", "arm64": "aarch64"}.get(platform.machine().lower(), platform.machine().lower())
+_ELF_MACHINES = {3: "x86", 40: "ARM", 62: "x86_64", 183: "aarch64", 243: "riscv", 21: "ppc64",
+                 8: "mips", 22: "s390x"}
+_HOST_ELF = {"x86_64": 62, "amd64": 62, "aarch64": 183, "arm64": 183, "i386": 3, "i686": 3, "riscv64": 243,
+             "ppc64le": 21, "ppc64": 21, "s390x": 22}
 
 
 def platform_folders(fmi_version: str) -> list[str]:
-    """binaries/<folder> names this machine runs, per FMI version (FMI 2: linux64; FMI 3:
-    <arch>-linux)."""
-    return ["linux64"] if fmi_version.startswith("2") else [f"{_HOST_MACHINE}-linux"]
+    """The binaries/ folder names this machine loads, in the FMU's FMI version (FMI 2:
+    linux64; FMI 3: <arch>-linux)."""
+    machine = platform.machine().lower()
+    if fmi_version.startswith("2"):
+        return ["linux64"] if sys.maxsize > 2**32 else ["linux32"]
+    return [f"{ {'amd64': 'x86_64', 'arm64': 'aarch64'}.get(machine, machine)}-linux"]
+
+
+def missing_binary_problem(fmu_path: str, wanted: list[str], folders: dict[str, list[str]], lib: str) -> str:
+    """Why no ``binaries/<wanted>/<lib>`` is there, given the archive's binaries/ folders
+    and their files (``folders``)."""
+    if wanted[0] in folders:
+        present = sorted(folders[wanted[0]])
+        return (f"{fmu_path}: binaries/{wanted[0]} has no {lib} (the model identifier of its "
+                f"modelDescription.xml); it holds {', '.join(present) if present else 'nothing'}; re-export the FMU")
+    have = sorted(folders)
+    return (f"{fmu_path}: " + (f"has binaries for {', '.join(have)}" if have else "has no binaries at all")
+            + f"; this machine is {wanted[0]}; ask the supplier for a {wanted[0]} build"
+            + (" (or an FMU with sources)" if not have else ""))
+
+
+def elf_problem(head: bytes, fmu_path: str, rel: str) -> str | None:
+    """Why ``head`` (the first bytes of ``rel`` in the FMU) is no shared library this machine
+    loads, or None. The loader's own message for another architecture ("No such file or
+    directory", "wrong ELF class") misleads, so this is said first."""
+    if head[:4] != b"\x7fELF" or len(head) < 20:
+        return (f"{fmu_path}: {rel} is not a Linux shared library (no ELF header); the binary is for another "
+                "system; ask the supplier for a Linux build")
+    bits = {1: 32, 2: 64}.get(head[4], 0)
+    machine = int.from_bytes(head[18:20], "little" if head[5] == 1 else "big")
+    host = _HOST_ELF.get(platform.machine().lower())
+    host_bits = 64 if sys.maxsize > 2**32 else 32
+    if (host is not None and machine != host) or bits != host_bits:
+        what = _ELF_MACHINES.get(machine, f"machine code {machine}")
+        return (f"{fmu_path}: {rel} is a {bits}-bit {what} library; this machine is {host_bits}-bit "
+                f"{platform.machine()}; ask the supplier for a build for this machine")
+    return None
 
 
 def _unsafe_member(name: str) -> bool:
@@ -37,27 +74,10 @@ def _unsafe_member(name: str) -> bool:
     return ".." in posixpath.normpath(norm).split("/")
 
 
-def _elf_problem(head: bytes, shown: str) -> str | None:
-    """Why ``head`` (the first 64 bytes of a file) is no shared library this machine loads."""
-    if len(head) < 20 or head[:4] != b"\x7fELF":
-        return f"{shown} is not an ELF shared library (file too short or not ELF); the FMU is damaged or " \
-               "built for another system: ask the supplier for a Linux build"
-    bits = {1: 32, 2: 64}.get(head[4])
-    order = "<" if head[5] == 1 else ">"
-    machine = struct.unpack(order + "H", head[18:20])[0]
-    arch = _ELF_MACHINES.get(machine, f"machine {machine}")
-    if arch != _HOST_MACHINE or bits != 64:
-        return (f"{shown} is built for {arch} ({bits}-bit), this machine is {_HOST_MACHINE} (64-bit); ask the "
-                f"supplier for an {_HOST_MACHINE} build")
-    if struct.unpack(order + "H", head[16:18])[0] != 3:  # ET_DYN
-        return f"{shown} is an ELF file but not a shared library; the FMU is damaged"
-    return None
-
-
 def check_fmu_file(path: str, description: FmuDescription) -> list[str]:
     """Problems of the FMU at ``path`` (an .fmu archive or an unpacked folder) that would stop
     it from loading; [] when none. Each names the file and says what to do."""
-    folders = platform_folders(description.fmi_version)
+    wanted = platform_folders(description.fmi_version)
     lib = description.model_identifier + ".so"
     if os.path.isdir(path):
         names = {os.path.relpath(os.path.join(r, f), path).replace(os.sep, "/")
@@ -66,7 +86,7 @@ def check_fmu_file(path: str, description: FmuDescription) -> list[str]:
         def head_of(member):
             with open(os.path.join(path, member), "rb") as fh:
                 return fh.read(64)
-        return _binary_problems(path, names, folders, lib, head_of)
+        return _binary_problems(path, names, wanted, lib, head_of)
     try:
         with zipfile.ZipFile(path) as zf:
             infos = zf.infolist()
@@ -81,23 +101,21 @@ def check_fmu_file(path: str, description: FmuDescription) -> list[str]:
             def head_of(member):
                 with zf.open(member) as fh:
                     return fh.read(64)
-            return _binary_problems(path, names, folders, lib, head_of)
+            return _binary_problems(path, names, wanted, lib, head_of)
     except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError, RuntimeError,
             NotImplementedError) as exc:  # damaged, encrypted (RuntimeError), unknown compression
         return [f"{path}: not a readable FMU archive ({exc}); re-export it"]
 
 
-def _binary_problems(path, names, folders, lib, head_of) -> list[str]:
-    for folder in folders:
+def _binary_problems(path, names, wanted, lib, head_of) -> list[str]:
+    for folder in wanted:
         member = f"binaries/{folder}/{lib}"
         if member in names:
-            problem = _elf_problem(head_of(member), f"{path}: {member}")
+            problem = elf_problem(head_of(member), path, member)
             return [problem] if problem else []
-    have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
-    here = [n for n in names if any(n.startswith(f"binaries/{f}/") and n.endswith(".so") for f in folders)]
-    if here:
-        return [f"{path}: binaries/{folders[0]}/ has {', '.join(sorted(posixpath.basename(n) for n in here))} "
-                f"but no {lib} (the modelIdentifier); the model description and the binary do not match: "
-                "re-export the FMU"]
-    return [f"{path}: no binary for this platform ({folders[0]}); the FMU has "
-            f"{', '.join(have) if have else 'no binaries at all'}; ask the supplier for a {folders[0]} build"]
+    folders: dict[str, list[str]] = {}
+    for n in names:
+        parts = n.split("/")
+        if parts[0] == "binaries" and len(parts) >= 3 and parts[1]:
+            folders.setdefault(parts[1], []).append(parts[-1]) if parts[-1] else folders.setdefault(parts[1], [])
+    return [missing_binary_problem(path, wanted, folders, lib)]

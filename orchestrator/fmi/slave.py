@@ -42,6 +42,7 @@ from pathlib import Path
 from orchestrator import native
 from orchestrator.native import FMILOG
 from orchestrator.errors import FmuCallError, FmuError, FmuLoadError
+from orchestrator.fmi.preflight import elf_problem, missing_binary_problem, platform_folders
 from orchestrator.tempdirs import make_dir
 from orchestrator.fmi.description import (INT_RANGES, WIRE_BOOL, WIRE_BOOL2, WIRE_F32, WIRE_F64, WIRE_I8, WIRE_I16,
                                           WIRE_I32, WIRE_I64, WIRE_STR, WIRE_U8, WIRE_U16, WIRE_U32, WIRE_U64,
@@ -171,20 +172,9 @@ class _Extraction:
 
 
 #: ELF e_machine codes of the machines rtcosim may run on, for messages about binaries
-_ELF_MACHINES = {3: "x86", 40: "ARM", 62: "x86_64", 183: "aarch64", 243: "riscv", 21: "ppc64",
-                 8: "mips", 22: "s390x"}
-_HOST_ELF = {"x86_64": 62, "amd64": 62, "aarch64": 183, "arm64": 183, "i386": 3, "i686": 3, "riscv64": 243,
-             "ppc64le": 21, "ppc64": 21, "s390x": 22}
-
-
 def _platform_names(desc: FmuDescription) -> list[str]:
     """The binaries/ folder names this machine loads, in the FMU's FMI version."""
-    import platform as _pf
-
-    machine = _pf.machine().lower()
-    if desc.fmi_version.startswith("2"):
-        return ["linux64"] if sys.maxsize > 2**32 else ["linux32"]
-    return [f"{ {'amd64': 'x86_64', 'arm64': 'aarch64'}.get(machine, machine)}-linux"]
+    return platform_folders(desc.fmi_version)
 
 
 def _binary_path(ext: _Extraction, desc: FmuDescription) -> str:
@@ -194,42 +184,24 @@ def _binary_path(ext: _Extraction, desc: FmuDescription) -> str:
         candidate = os.path.join(bindir, folder, desc.model_identifier + ".so")
         if os.path.exists(candidate):
             return candidate
-    have = sorted(d for d in os.listdir(bindir) if os.path.isdir(os.path.join(bindir, d))) \
-        if os.path.isdir(bindir) else []
-    if wanted[0] in have:
-        present = sorted(os.listdir(os.path.join(bindir, wanted[0])))
-        raise FmuLoadError(f"{ext.fmu_path}: binaries/{wanted[0]} has no {desc.model_identifier}.so (the model "
-                           f"identifier of its modelDescription.xml); it holds "
-                           f"{', '.join(present) if present else 'nothing'}; re-export the FMU")
-    raise FmuLoadError(f"{ext.fmu_path}: "
-                       + (f"has binaries for {', '.join(have)}" if have else "has no binaries at all")
-                       + f"; this machine is {wanted[0]}; ask the supplier for a {wanted[0]} build"
-                       + (" (or an FMU with sources)" if not have else ""))
+    folders = {d: os.listdir(os.path.join(bindir, d)) for d in os.listdir(bindir)
+               if os.path.isdir(os.path.join(bindir, d))} if os.path.isdir(bindir) else {}
+    raise FmuLoadError(missing_binary_problem(ext.fmu_path, wanted, folders, desc.model_identifier + ".so"))
 
 
 def _load_binary(path: str, fmu_path: str):
     """ctypes.CDLL of the FMU's shared library, after checking that it is an ELF file for
     this machine: the loader's own message for another architecture is "No such file or
     directory" or "wrong ELF class", which misleads."""
-    import platform as _pf
-
-    rel = path[path.index("binaries"):] if "binaries" in path else os.path.basename(path)
+    rel = path[path.index("binaries"):] if "binaries" in path else os.path.basename(path)  # as preflight names it
     try:
         with open(path, "rb") as fh:
             head = fh.read(20)
     except OSError as exc:
         raise FmuLoadError(f"{fmu_path}: cannot read {rel} ({exc.strerror})") from None
-    if head[:4] != b"\x7fELF" or len(head) < 20:
-        raise FmuLoadError(f"{fmu_path}: {rel} is not a Linux shared library (no ELF header); the binary is for "
-                           "another system; ask the supplier for a Linux build")
-    bits = {1: 32, 2: 64}.get(head[4], 0)
-    machine = int.from_bytes(head[18:20], "little" if head[5] == 1 else "big")
-    host = _HOST_ELF.get(_pf.machine().lower())
-    host_bits = 64 if sys.maxsize > 2**32 else 32
-    if (host is not None and machine != host) or bits != host_bits:
-        what = _ELF_MACHINES.get(machine, f"machine code {machine}")
-        raise FmuLoadError(f"{fmu_path}: {rel} is a {bits}-bit {what} library; this machine is {host_bits}-bit "
-                           f"{_pf.machine()}; ask the supplier for a build for this machine")
+    problem = elf_problem(head, fmu_path, rel)
+    if problem:
+        raise FmuLoadError(problem)
     try:
         return ctypes.CDLL(path)
     except OSError as exc:
