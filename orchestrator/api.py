@@ -11,6 +11,8 @@ What it offers:
 * systems: ``open_system`` (an SSP/SSD/OSP file, or a bare FMU as a one-component system, as plain data, temp folders removed on
   exit), ``read_description`` (an FMU's model description), ``load_plan`` (the system joined
   with its FMUs: what ``rtcosim info``/``validate`` print), ``catalog_of``, ``select_signals``;
+* a system loaded once and run many times (sweeps, optimisers; re-instantiation of FMUs
+  extracted once): ``LoadedSystem``;
 * runs: ``run_system``, ``run_plan``, ``RunOptions``, ``RunResult``, ``Observer``,
   ``ScenarioCheck``; scenarios: ``load_scenario``; inputs from a CSV file (FMPy's
   convention, for ``rtcosim run Model.fmu --input``): ``read_input_csv``;
@@ -46,6 +48,7 @@ if TYPE_CHECKING:  # the names below, for type checkers and readers; loaded lazi
     from orchestrator.outputs import (AtomicOutput, OutputError, check_distinct, check_input_file, check_target,
                                       read_input_bytes, write_atomic)
     from orchestrator.results import select_signals
+    from orchestrator.reuse import LoadedSystem
     from orchestrator.run import (Observer, RunOptions, RunResult, ScenarioCheck, catalog_of, check_run_outputs,
                                   load_plan, run_plan, run_system)
     from orchestrator.ssp import open_system
@@ -59,6 +62,7 @@ _LAZY = {
     "load_plan": "run", "run_plan": "run", "run_system": "run",
     "load_scenario": "scenario", "Scenario": "scenario", "Expectation": "scenario",
     "read_input_csv": "inputs",
+    "LoadedSystem": "reuse",
     "open_system": "ssp",
     "read_description": "description",
     "select_signals": "results",
@@ -102,6 +106,8 @@ def _module(key: str):
         from orchestrator.dataaccess import units as m
     elif key == "outputs":
         from orchestrator import outputs as m
+    elif key == "reuse":
+        from orchestrator import reuse as m
     else:  # pragma: no cover - _LAZY names only the keys above
         raise KeyError(key)
     return m

@@ -1,0 +1,222 @@
+"""A sweep: the variants of a design, run on Dask, their metrics in one table.
+
+    from io_clients.sweep import Sweep, linspace
+
+    sweep = Sweep("ssp_configs/vehicle.ssp", params={"chassis.m_sprung": linspace(1200, 1800, 7)},
+                  metrics={"v_end": "final(vx)", "t100": "time_above(vx, 27.78)"},
+                  scenario="ssp_configs/scenarios/full_throttle_acceleration.json")
+    table = sweep.run()                        # a LocalCluster, one worker process per core
+    table = sweep.run(workers=4)               # or 4 processes; workers=0: here, one after another
+    table = sweep.run(scheduler="tcp://host:8786")   # a running Dask scheduler (a cluster)
+    sweep.run(out="results.parquet")           # .parquet or .csv, written atomically
+
+Call order: ``Sweep(...)`` checks everything that can be checked before any run (the
+design, the metrics, every parameter name against the system, the output's extension)
+and raises ConfigError/ValidationError in one line each; ``run()`` runs every variant and
+returns the table (a pandas DataFrame, one row per variant in design order: 'variant',
+each parameter, each metric, 'status' ('ok', 'failed', 'crashed'), 'message',
+'seconds' (the run), 'load_seconds' (the load, paid by a worker's first variant),
+'worker').
+
+Tasks: one per variant, ``runner.run_variant``; each Dask worker process keeps its
+loaded system (``Runner``) between variants. A variant whose FMU fails is a 'failed'
+row with the error's message. One whose FMU kills the worker process (a segmentation
+fault, abort) is a 'crashed' row: on our LocalCluster the scheduler allows no retry of a
+task whose worker died (``allowed-failures`` 0) and hands each worker one task at a time
+(``worker-saturation`` 1.0), so only the variant that crashed is charged; the nanny
+starts a fresh worker and the sweep goes on. On a cluster of your own those two
+settings are the scheduler's (Dask's defaults retry a crashing task on 3 more workers
+before it is reported).
+"""
+from __future__ import annotations
+
+import io
+import math
+import os
+import sys
+import time
+
+from orchestrator.api import ConfigError, check_target, write_atomic
+from io_clients.sweep import design
+from io_clients.sweep.metrics import parse_metric
+from io_clients.sweep.runner import RunSpec, Runner, run_variant
+
+__all__ = ["Sweep", "write_table", "OUTPUT_FORMATS"]
+
+OUTPUT_FORMATS = (".parquet", ".csv")
+_CRASH = ("the worker process died while running this variant (the FMU crashed the process: a segmentation "
+          "fault, an abort or the memory limit); the sweep went on")
+
+
+class Sweep:
+    """See the module docstring. ``params``: name -> tuple/list of values (a list or a grid:
+    ``linspace``), one value (held), or ``span(lo, hi)`` with ``lhs``; or a list of
+    ``design.ParamSpec`` (what ``--param`` parses to). ``variants``: an explicit list of
+    parameter dicts instead of a design."""
+
+    def __init__(self, system, *, metrics: dict, params: dict | list | None = None, variants: list | None = None,
+                 scenario=None, stop_time: float | None = None, step: float | None = None, lhs: int | None = None,
+                 seed: int | None = None, out=None):
+        if not metrics:
+            raise ConfigError("sweep: give at least one metric, e.g. --metric v_end=final(chassis.vx)")
+        for name, text in metrics.items():
+            if not str(name).isidentifier():
+                raise ConfigError(f"metric {name}={text}: NAME must be a plain identifier (letters, digits, _)")
+            parse_metric(str(name), str(text))  # one-line errors before anything loads
+        self.out = None
+        if out is not None:
+            ext = os.path.splitext(str(out))[1].lower()
+            if ext not in OUTPUT_FORMATS:
+                raise ConfigError(f"--out {out}: give a .parquet or .csv file (the format follows the extension)")
+            check_target(out, "--out")
+            self.out = str(out)
+        if variants is not None:
+            if params:
+                raise ConfigError("sweep: give params (a design) or variants (a list), not both")
+            self.variants = [dict(v) for v in variants]
+        else:
+            specs = params if isinstance(params, list) else design.from_mapping(dict(params or {}))
+            if lhs is not None:
+                self.variants = design.latin_hypercube(specs, int(lhs), seed)
+            else:
+                self.variants = design.grid(specs)
+        if not self.variants:
+            raise ConfigError("sweep: the design has no variant")
+        self.param_names = list(dict.fromkeys(k for v in self.variants for k in v))
+        self.spec = RunSpec.make(system, metrics=metrics, scenario=scenario, stop_time=stop_time, step=step)
+        self.elapsed = None
+        # the system, the scenario, the metrics' signals and every parameter name, checked here once
+        with Runner(self.spec) as runner:
+            runner.check_params(self.variants[0])
+            self.load_seconds = runner.load_seconds
+
+    def __len__(self) -> int:
+        return len(self.variants)
+
+    def run(self, *, workers: int | None = None, scheduler: str | None = None, client=None, progress: bool | None = None,
+            out=None):
+        """Run every variant; returns the table. ``workers``: processes of a LocalCluster
+        (default: one per core; 0: in this process, no Dask); ``scheduler``: the address of
+        a running scheduler instead; ``client``: a ``distributed.Client`` of your own.
+        ``progress``: a bar with rate and ETA on stderr (default: when stderr is a terminal)."""
+        out = self.out if out is None else out
+        if out is not None:
+            Sweep._check_out(out)
+        if workers is not None and workers < 0:
+            raise ConfigError(f"--workers {workers}: give 0 (in this process) or a number of worker processes")
+        if scheduler is not None and workers:
+            raise ConfigError("--scheduler and --workers: a running scheduler has its own workers; give one of them")
+        t0 = time.perf_counter()
+        rows = self._run_rows(workers, scheduler, client, progress)
+        self.elapsed = time.perf_counter() - t0
+        table = self._table(rows)
+        if out is not None:
+            write_table(table, out)
+        return table
+
+    @staticmethod
+    def _check_out(out):
+        if os.path.splitext(str(out))[1].lower() not in OUTPUT_FORMATS:
+            raise ConfigError(f"--out {out}: give a .parquet or .csv file (the format follows the extension)")
+        check_target(out, "--out")
+
+    def _bar(self, progress):
+        from tqdm import tqdm
+
+        return tqdm(total=len(self.variants), unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True,
+                    disable=(None if progress is None else not progress), smoothing=0.1)
+
+    def _run_rows(self, workers, scheduler, client, progress) -> list[dict]:
+        if workers == 0 and scheduler is None and client is None:
+            from io_clients.sweep import runner as worker_side
+
+            rows = []
+            with Runner(self.spec) as runner, self._bar(progress) as bar:
+                worker_side._RUNNERS[self.spec] = runner  # this process is the one worker: loaded once
+                try:
+                    for i, params in enumerate(self.variants):
+                        rows.append(run_variant(self.spec, i, params))
+                        bar.update(1)
+                finally:
+                    worker_side._RUNNERS.pop(self.spec, None)
+            rows[0]["load_seconds"] = runner.load_seconds
+            return rows
+        if client is not None:
+            return self._on(client, progress)
+        import dask
+        from distributed import Client, LocalCluster
+
+        if scheduler is not None:
+            try:
+                with Client(scheduler, timeout="10s") as c:
+                    return self._on(c, progress)
+            except OSError as exc:
+                raise ConfigError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({exc}); start "
+                                  "one with `dask scheduler` or leave --scheduler out for a local cluster") from None
+        n = workers or len(os.sched_getaffinity(0))
+        with dask.config.set(_LOCAL_CONFIG):
+            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                              silence_logs=50) as cluster, Client(cluster) as c:
+                return self._on(c, progress)
+
+    def _on(self, client, progress) -> list[dict]:
+        from distributed import as_completed
+
+        futures = {client.submit(run_variant, self.spec, i, params, pure=False, key=f"rtcosim-variant-{i}-{id(self)}"): i
+                   for i, params in enumerate(self.variants)}
+        rows = []
+        with self._bar(progress) as bar:
+            for future in as_completed(futures):
+                i = futures[future]
+                try:
+                    rows.append(future.result())
+                except Exception as exc:  # noqa: BLE001 - a worker that died, or one that could not run the task
+                    from distributed import KilledWorker
+
+                    message = _CRASH if isinstance(exc, KilledWorker) else f"{type(exc).__name__}: {exc}"
+                    rows.append({"variant": i, "status": "crashed" if isinstance(exc, KilledWorker) else "failed",
+                                 "message": message.splitlines()[0]})
+                finally:
+                    future.release()
+                bar.update(1)
+        return rows
+
+    def _table(self, rows):
+        import pandas as pd
+
+        by_index = {r["variant"]: r for r in rows}
+        metric_names = [n for n, _ in self.spec.metrics]
+        records = []
+        for i, params in enumerate(self.variants):
+            r = by_index.get(i, {"status": "failed", "message": "no result came back"})
+            rec = {"variant": i}
+            rec.update({p: params.get(p) for p in self.param_names})
+            rec.update({m: r.get(m, math.nan) for m in metric_names})
+            rec.update(status=r["status"], message=r.get("message", ""), seconds=r.get("seconds", math.nan),
+                       load_seconds=r.get("load_seconds", math.nan), worker=r.get("worker", -1))
+            records.append(rec)
+        table = pd.DataFrame.from_records(records)
+        for p in self.param_names:  # one type per column (Parquet needs it): text where the values are mixed
+            col = table[p]
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in col):
+                table[p] = col.map(lambda v: "" if v is None else str(v))
+        return table
+
+
+_LOCAL_CONFIG = {
+    "distributed.scheduler.allowed-failures": 0,   # a variant that kills its worker is reported, not retried
+    "distributed.scheduler.worker-saturation": 1.0,  # one task per worker at a time: a crash charges only its own
+}
+
+
+def write_table(table, path) -> str:
+    """The results table to ``path``: Parquet (pyarrow) or CSV by extension, atomically
+    (orchestrator.outputs: a regular file or nothing, never half written)."""
+    ext = os.path.splitext(str(path))[1].lower()
+    if ext == ".parquet":
+        buf = io.BytesIO()
+        table.to_parquet(buf, engine="pyarrow", index=False)
+        return write_atomic(path, buf.getvalue(), what="--out")
+    if ext == ".csv":
+        return write_atomic(path, table.to_csv(index=False), what="--out")
+    raise ConfigError(f"--out {path}: give a .parquet or .csv file (the format follows the extension)")
