@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from orchestrator.errors import ConfigError
 
-__all__ = ["ParamSpec", "parse_param", "grid", "latin_hypercube", "values", "linspace", "span"]
+__all__ = ["ParamSpec", "Span", "from_mapping", "parse_param", "grid", "latin_hypercube", "values", "linspace", "span"]
 
 MAX_VARIANTS = 1_000_000
 
@@ -49,9 +49,19 @@ def linspace(lo: float, hi: float, n: int) -> tuple[float, ...]:
     return tuple(float(lo) + (float(hi) - float(lo)) * k / (n - 1) for k in range(n))
 
 
-def span(lo: float, hi: float) -> tuple[float, float]:
+@dataclass(frozen=True)
+class Span:
+    """A range for a design of experiments: ``span(lo, hi)``."""
+
+    lo: float
+    hi: float
+
+
+def span(lo: float, hi: float) -> Span:
     """A range for a design of experiments (``--param NAME=lo:hi`` with ``--lhs``)."""
-    return (float(lo), float(hi))
+    if not float(lo) <= float(hi):
+        raise ConfigError(f"span({lo}, {hi}): the range ends below its start; give lo <= hi")
+    return Span(float(lo), float(hi))
 
 
 def _number(text: str, where: str) -> float:
@@ -109,6 +119,8 @@ def from_mapping(params: dict) -> list[ParamSpec]:
     for name, v in params.items():
         if isinstance(v, ParamSpec):
             specs.append(v)
+        elif isinstance(v, Span):
+            specs.append(ParamSpec(name, span=(v.lo, v.hi)))
         elif isinstance(v, (list, tuple)):
             if not v:
                 raise ConfigError(f"params[{name!r}]: an empty list of values")

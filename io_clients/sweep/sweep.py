@@ -19,14 +19,14 @@ each parameter, each metric, 'status' ('ok', 'failed', 'crashed'), 'message',
 'worker').
 
 Tasks: one per variant, ``runner.run_variant``; each Dask worker process keeps its
-loaded system (``Runner``) between variants. A variant whose FMU fails is a 'failed'
-row with the error's message. One whose FMU kills the worker process (a segmentation
-fault, abort) is a 'crashed' row: on our LocalCluster the scheduler allows no retry of a
-task whose worker died (``allowed-failures`` 0) and hands each worker one task at a time
-(``worker-saturation`` 1.0), so only the variant that crashed is charged; the nanny
-starts a fresh worker and the sweep goes on. On a cluster of your own those two
-settings are the scheduler's (Dask's defaults retry a crashing task on 3 more workers
-before it is reported).
+loaded system (``Runner``) between variants. Back-pressure: no more tasks are handed to
+the scheduler than the cluster has worker threads, the next as each ends, so a worker
+holds only the variant it runs. A variant whose FMU fails is a 'failed' row with the
+error's message. One whose FMU kills the worker process (a segmentation fault, an
+abort) is run once more on a fresh worker (the nanny starts one) and, when that dies too,
+is a 'crashed' row; the sweep goes on. On our LocalCluster the scheduler itself retries
+no task whose worker died (``allowed-failures`` 0); on a cluster of your own that is the
+scheduler's setting (Dask's default retries such a task on 3 more workers first).
 """
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ __all__ = ["Sweep", "write_table", "OUTPUT_FORMATS"]
 
 OUTPUT_FORMATS = (".parquet", ".csv")
 _CRASH = ("the worker process died while running this variant (the FMU crashed the process: a segmentation "
-          "fault, an abort or the memory limit); the sweep went on")
+          "fault, an abort or the memory limit), twice, on two workers; the sweep went on")
 
 
 class Sweep:
@@ -155,30 +155,54 @@ class Sweep:
                                   "one with `dask scheduler` or leave --scheduler out for a local cluster") from None
         n = workers or len(os.sched_getaffinity(0))
         with dask.config.set(_LOCAL_CONFIG):
-            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                               silence_logs=50) as cluster, Client(cluster) as c:
                 return self._on(c, progress)
 
     def _on(self, client, progress) -> list[dict]:
-        from distributed import as_completed
+        """Back-pressure: at most one task per worker thread is handed to the scheduler at a
+        time (a new one as each ends), so a worker holds only the variant it runs and a
+        crash charges no other. A variant whose worker died runs once more on a fresh
+        worker (the death may have had another cause); dying twice, it is 'crashed'."""
+        import uuid
 
-        futures = {client.submit(run_variant, self.spec, i, params, pure=False, key=f"rtcosim-variant-{i}-{id(self)}"): i
-                   for i, params in enumerate(self.variants)}
+        from distributed import KilledWorker, as_completed
+
+        token = uuid.uuid4().hex[:12]
+        window = max(1, sum(client.nthreads().values()))
+        todo = list(range(len(self.variants)))[::-1]
+        attempts: dict[int, int] = {}
+        futures = {}
+        running = as_completed()
+
+        def submit(i):
+            attempts[i] = attempts.get(i, 0) + 1
+            future = client.submit(run_variant, self.spec, i, self.variants[i], pure=False,
+                                   key=f"rtcosim-variant-{token}-{i}-{attempts[i]}")
+            futures[future] = i
+            running.add(future)
+
+        for _ in range(min(window, len(todo))):
+            submit(todo.pop())
         rows = []
         with self._bar(progress) as bar:
-            for future in as_completed(futures):
-                i = futures[future]
+            for future in running:
+                i = futures.pop(future)
                 try:
                     rows.append(future.result())
-                except Exception as exc:  # noqa: BLE001 - a worker that died, or one that could not run the task
-                    from distributed import KilledWorker
-
-                    message = _CRASH if isinstance(exc, KilledWorker) else f"{type(exc).__name__}: {exc}"
-                    rows.append({"variant": i, "status": "crashed" if isinstance(exc, KilledWorker) else "failed",
-                                 "message": message.splitlines()[0]})
+                except KilledWorker:
+                    if attempts[i] < 2:
+                        submit(i)
+                        continue
+                    rows.append({"variant": i, "status": "crashed", "message": _CRASH})
+                except Exception as exc:  # noqa: BLE001 - a task that could not run (e.g. not importable there)
+                    rows.append({"variant": i, "status": "failed",
+                                 "message": f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"})
                 finally:
                     future.release()
                 bar.update(1)
+                if todo:
+                    submit(todo.pop())
         return rows
 
     def _table(self, rows):
@@ -205,7 +229,6 @@ class Sweep:
 
 _LOCAL_CONFIG = {
     "distributed.scheduler.allowed-failures": 0,   # a variant that kills its worker is reported, not retried
-    "distributed.scheduler.worker-saturation": 1.0,  # one task per worker at a time: a crash charges only its own
 }
 
 
