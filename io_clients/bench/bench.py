@@ -658,7 +658,7 @@ class Bench:
         if not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise BenchError(f"bench '{self.name}': step takes a whole number of ticks >= 1, not {n!r}")
         db = self._check_running("step")
-        if db.state == "running":
+        if self._settled_state(db) == "running":
             raise BenchError(f"bench '{self.name}': step needs a paused run (it runs in real time); pause() first")
         target = db.tick + n
         db.step(n)
@@ -712,13 +712,21 @@ class Bench:
             raise BenchError(f"bench '{self.name}': {what} {seconds!r} s: give a time >= 0")
         return n
 
+    def _settled_state(self, db) -> str:
+        """The run's state; while the bench holds it (not real time), once the last step's
+        budget is spent: the run publishes its last tick a moment before it says 'paused',
+        and a step sent in that moment would be taken for a step of a running system."""
+        if self.realtime:
+            return db.state
+        return db.wait_state("paused", "stopped", "failed", timeout=60.0)
+
     def _advance_to(self, target: int) -> int:
         """On to tick ``target``: stepped when the bench holds the run, followed when it
         goes on by itself (real time)."""
         db = self._check_running("wait")
         now = db.tick
         if target > now:
-            state = db.state
+            state = self._settled_state(db)
             if state == "paused" and not self.realtime:
                 db.step(target - now)
             elif state == "paused":  # real time, but held by someone else: go on
