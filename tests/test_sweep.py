@@ -210,3 +210,12 @@ def test_bad_sweep_options_are_one_line_errors(system, tmp_path, args, fragment)
     assert len(lines) == 1 and lines[0].startswith("error: ") and fragment in lines[0], proc.stderr
     assert "internal error" not in proc.stderr
     assert not list(tmp_path.glob("r.*"))
+
+
+def test_a_running_scheduler_by_address_and_one_that_is_not_there(system, cluster):
+    sweep = Sweep(system, params={"integ.u": (1.0, 2.0)}, metrics={"x_end": "final(integ.x)"})
+    table = sweep.run(scheduler=cluster.scheduler.address, progress=False)
+    assert table["x_end"].tolist() == pytest.approx([1.0 * T, 2.0 * T], abs=1e-9)
+    with pytest.raises(ConfigError, match="cannot reach a Dask scheduler") as info:
+        sweep.run(scheduler="tcp://127.0.0.1:9", progress=False)
+    assert "\n" not in str(info.value)
