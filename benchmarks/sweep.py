@@ -13,7 +13,9 @@ every ratio compares figures taken under the same machine load.
       scenario run to 20 s): sequential in this process (Sweep.run(workers=0), the floor),
       and on a LocalCluster of one process per core, warm (the cluster started before the
       clock starts; each worker's first variant pays its load) and cold (the clock includes
-      starting the cluster); speed-up = Dask / sequential
+      starting the cluster); speed-up = Dask / sequential, sequential and Dask interleaved so
+      both see the same load; and from the CPU time of each run (its thread's), the speed-up
+      free cores would give: cores x CPU per run sequential / CPU per run on Dask
   (4) the bench API's overhead: Bench.wait_until("vx >= 16.67") in one process against the
       bare engine advanced in the same 10 ms chunks with the condition checked at every
       tick from the engine's own trace; ratio of wall times
@@ -113,7 +115,9 @@ def _reset_vs_instantiate(n=200):
     return out
 
 
-def _sweep_rates(scenario, n):
+def _sweep_rates(scenario, n, reps):
+    """Sequential and Dask sweeps interleaved (seq, dask, seq, dask, ...) so both see the
+    same load; the best of each (the least disturbed) and every pair's ratio."""
     import dask
     from distributed import Client, LocalCluster
 
@@ -123,21 +127,29 @@ def _sweep_rates(scenario, n):
     sweep = Sweep(SSP, params={"chassis.m_sprung": linspace(1200, 1800, n)}, scenario=scenario, stop_time=STOP,
                   metrics={"v_end": "final(vx)", "t100": "time_above(vx, 27.78)"})
     cores = len(os.sched_getaffinity(0))
-    seq = sweep.run(workers=0, progress=False)
-    t_seq = sweep.elapsed
+    seq_t, dask_t, seq_cpu, dask_cpu, loads = [], [], [], [], 0
     t0 = time.perf_counter()
     with dask.config.set(_LOCAL_CONFIG):
         with LocalCluster(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=":0",
                           silence_logs=50) as cluster, Client(cluster) as client:
             t_start = time.perf_counter() - t0
-            warm = sweep.run(client=client, progress=False)
-            t_warm = sweep.elapsed
-    t_cold = t_start + t_warm
-    assert (seq["status"] == "ok").all() and (warm["status"] == "ok").all()
-    assert list(seq["v_end"]) == list(warm["v_end"])  # the same results wherever a variant ran
-    return {"n": n, "cores": cores, "seq": n / t_seq * 60, "warm": n / t_warm * 60, "cold": n / t_cold * 60,
-            "cluster_start": t_start, "loads": int((warm["load_seconds"] > 0).sum()),
-            "run_seq": float(seq["seconds"].median()), "run_dask": float(warm["seconds"].median())}
+            for rep in range(reps):
+                seq = sweep.run(workers=0, progress=False)
+                seq_t.append(sweep.elapsed)
+                seq_cpu.append(float(seq["cpu_seconds"].median()))
+                warm = sweep.run(client=client, progress=False)
+                dask_t.append(sweep.elapsed)
+                dask_cpu.append(float(warm["cpu_seconds"].median()))
+                if rep == 0:
+                    first_dask = sweep.elapsed
+                    loads = int((warm["load_seconds"] > 0).sum())
+                assert (seq["status"] == "ok").all() and (warm["status"] == "ok").all()
+                assert list(seq["v_end"]) == list(warm["v_end"])  # the same results wherever a variant ran
+    best_seq, best_dask = min(seq_t), min(dask_t)
+    cpu_seq, cpu_dask = min(seq_cpu), min(dask_cpu)
+    return {"n": n, "cores": cores, "seq": n / best_seq * 60, "warm": n / best_dask * 60,
+            "cold": n / (t_start + first_dask) * 60, "cluster_start": t_start, "loads": loads,
+            "pairs": [s_ / d_ for s_, d_ in zip(seq_t, dask_t)], "cpu_seq": cpu_seq, "cpu_dask": cpu_dask}
 
 
 def _bench_overhead(repeats):
@@ -192,7 +204,7 @@ def main() -> int:
         scenario = _scenario(tmp)
         costs = _costs(scenario, 1 if args.quick else 3)
         resets = _reset_vs_instantiate(50 if args.quick else 200)
-        rates = _sweep_rates(scenario, n)
+        rates = _sweep_rates(scenario, n, 1 if args.quick else 3)
         over = _bench_overhead(1 if args.quick else 3)
     load1 = os.getloadavg()
 
@@ -210,13 +222,17 @@ def main() -> int:
     print(f"  {'FMU':<12} {'reset':>8} {'free+instantiate':>17}")
     for name, (r, i) in resets.items():
         print(f"  {name:<12} {r:8.2f} {i:17.2f}")
-    print(f"\n(3) runs per minute, {rates['n']} variants")
-    print(f"  sequential, one process                       {rates['seq']:8.1f}   (run median {rates['run_seq']:.3f} s)")
+    print(f"\n(3) runs per minute, {rates['n']} variants, best of {len(rates['pairs'])} interleaved pairs")
+    print(f"  sequential, one process                       {rates['seq']:8.1f}   (CPU per run {rates['cpu_seq']:.3f} s)")
     print(f"  Dask LocalCluster, {rates['cores']} workers, warm           {rates['warm']:8.1f}   "
-          f"speed-up {rates['warm'] / rates['seq']:.2f}x  (run median {rates['run_dask']:.3f} s, "
+          f"speed-up {rates['warm'] / rates['seq']:.2f}x  (CPU per run {rates['cpu_dask']:.3f} s, "
           f"{rates['loads']} loads)")
     print(f"  Dask LocalCluster, cold (+{rates['cluster_start']:.1f} s start)       {rates['cold']:8.1f}   "
           f"speed-up {rates['cold'] / rates['seq']:.2f}x")
+    print(f"  speed-up of each pair                         " + ", ".join(f"{p:.2f}x" for p in rates["pairs"]))
+    cap = rates["cores"] * rates["cpu_seq"] / rates["cpu_dask"]
+    print(f"  CPU-bound speed-up (cores x CPU per run sequential / on Dask)  {cap:.2f}x: what {rates['cores']} "
+          "free cores would give")
     print('\n(4) bench API overhead: wait_until("vx >= 16.67") from t=0 [s]')
     print(f"  Bench.wait_until (workers=0)                  {over['bench']:8.3f}   held at tick {over['hit_bench']}")
     print(f"  bare Engine, tick by tick                     {over['bare']:8.3f}   held at tick {over['hit_bare']}")

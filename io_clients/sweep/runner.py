@@ -141,7 +141,7 @@ def _one_line(exc: BaseException) -> str:
 
 def run_variant(spec: RunSpec, index: int, params: dict) -> dict:
     """The task of one variant: a row with 'variant', 'status' ('ok'/'failed'), 'message',
-    the metrics, 'seconds' (the run), 'load_seconds' (nonzero when this call loaded the
+    the metrics, 'seconds' (the run's wall time), 'cpu_seconds' (its CPU time), 'load_seconds' (nonzero when this call loaded the
     system) and 'worker' (the process id)."""
     row = {"variant": index, "status": "ok", "message": "", "load_seconds": 0.0, "worker": os.getpid()}
     runner = _RUNNERS.get(spec)
@@ -149,11 +149,12 @@ def run_variant(spec: RunSpec, index: int, params: dict) -> dict:
         if runner is None:
             runner = _RUNNERS[spec] = Runner(spec)
             row["load_seconds"] = runner.load_seconds
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.thread_time()
         try:
             row.update(runner.evaluate(params))
         finally:
             row["seconds"] = time.perf_counter() - t0
+            row["cpu_seconds"] = time.thread_time() - cpu0  # the run steps in this thread: its CPU cost
     except Exception as exc:  # noqa: BLE001 - any failure of one variant is that variant's row
         row.update(status="failed", message=_one_line(exc))
     return row

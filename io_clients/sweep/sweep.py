@@ -15,7 +15,8 @@ design, the metrics, every parameter name against the system, the output's exten
 and raises ConfigError/ValidationError in one line each; ``run()`` runs every variant and
 returns the table (a pandas DataFrame, one row per variant in design order: 'variant',
 each parameter, each metric, 'status' ('ok', 'failed', 'crashed'), 'message',
-'seconds' (the run), 'load_seconds' (the load, paid by a worker's first variant),
+'seconds' (the run's wall time), 'cpu_seconds' (its CPU time), 'load_seconds' (the load,
+paid by a worker's first variant),
 'worker').
 
 Tasks: one per variant, ``runner.run_variant``; each Dask worker process keeps its
@@ -217,6 +218,7 @@ class Sweep:
             rec.update({p: params.get(p) for p in self.param_names})
             rec.update({m: r.get(m, math.nan) for m in metric_names})
             rec.update(status=r["status"], message=r.get("message", ""), seconds=r.get("seconds", math.nan),
+                       cpu_seconds=r.get("cpu_seconds", math.nan),
                        load_seconds=r.get("load_seconds", math.nan), worker=r.get("worker", -1))
             records.append(rec)
         table = pd.DataFrame.from_records(records)
