@@ -16,9 +16,9 @@ every ratio compares figures taken under the same machine load.
       starting the cluster); speed-up = Dask / sequential, sequential and Dask interleaved so
       both see the same load; and from the CPU time of each run (its thread's), the speed-up
       free cores would give: cores x CPU per run sequential / CPU per run on Dask
-  (4) the bench API's overhead: Bench.wait_until("vx >= 16.67") in one process against the
-      bare engine advanced in the same 10 ms chunks with the condition checked at every
-      tick from the engine's own trace; ratio of wall times
+  (4) the bench API's overhead: Bench.wait_until("vx >= 16.67") in one process (default
+      resolution 10 ms, and 100 ms) against the bare engine advanced tick by tick with the
+      condition checked at every tick; ratio of wall times
 
     python benchmarks/sweep.py [--quick] [--variants N]      (--quick: within 60 s)
 """
@@ -162,13 +162,14 @@ def _bench_overhead(repeats):
     scenario = str(SCENARIO_SRC)
     sc = load_scenario(scenario)
     params = {**sc.initial_inputs(), **dict(sc.initial)}
-    bench_t, bare_t, hits = [], [], []
+    bench_t, coarse_t, bare_t, hits = [], [], [], []
     for _ in range(repeats):
-        with Bench(SSP, scenario=scenario, workers=0, trace=["vx"]) as bench:
-            t0 = time.perf_counter()
-            hit = bench.wait_until("vx >= 16.67", timeout=15)
-            bench_t.append(time.perf_counter() - t0)
-            hits.append(hit.tick)
+        for resolution, times in ((0.01, bench_t), (0.1, coarse_t)):
+            with Bench(SSP, scenario=scenario, workers=0, trace=["vx"], resolution=resolution) as bench:
+                t0 = time.perf_counter()
+                hit = bench.wait_until("vx >= 16.67", timeout=15)
+                times.append(time.perf_counter() - t0)
+                hits.append(hit.tick)
         plan = load_plan(SSP, stop_time=15.0, params=params)
         profiles = [(s.name, p, v, h) for s, p, v, h in sc.profiles(plan)]
         vx = plan.signal("vx")
@@ -186,7 +187,9 @@ def _bench_overhead(repeats):
                 if len(above):
                     found = start + int(above[0]) + 1
             bare_t.append(time.perf_counter() - t0)
-    return {"bench": statistics.median(bench_t), "bare": statistics.median(bare_t), "hit_bench": hits[0],
+    assert len(set(hits)) == 1  # the same tick at either resolution: the condition is checked at every tick
+    return {"bench": statistics.median(bench_t), "coarse": statistics.median(coarse_t),
+            "bare": statistics.median(bare_t), "hit_bench": hits[0],
             "hit_bare": found}
 
 
@@ -235,8 +238,10 @@ def main() -> int:
           "free cores would give")
     print('\n(4) bench API overhead: wait_until("vx >= 16.67") from t=0 [s]')
     print(f"  Bench.wait_until (workers=0)                  {over['bench']:8.3f}   held at tick {over['hit_bench']}")
+    print(f"  Bench.wait_until, resolution=0.1              {over['coarse']:8.3f}")
     print(f"  bare Engine, tick by tick                     {over['bare']:8.3f}   held at tick {over['hit_bare']}")
-    print(f"  ratio bench / bare                            {over['bench'] / over['bare']:8.2f}")
+    print(f"  ratio bench / bare                            {over['bench'] / over['bare']:8.2f}   "
+          f"(resolution 0.1: {over['coarse'] / over['bare']:.2f})")
     print(f"headline: sweep runs per minute ({rates['cores']} cores) = {rates['warm']:.0f} runs/min "
           f"(speed-up {rates['warm'] / rates['seq']:.2f}x over sequential in the same run)")
     return 0
