@@ -189,6 +189,18 @@ def test_the_sweep_command_writes_the_table(system, tmp_path):
     assert "3 variants: 3 ok, 0 failed" in proc.stdout
 
 
+def test_the_sweep_command_on_its_local_cluster_reports_a_crash_and_exits_1(system, tmp_path):
+    out = tmp_path / "s.parquet"
+    proc = rtcosim("sweep", system, "--param", "fault.mode=0,5", "--param", "integ.u=2", "--metric",
+                   "x_end=final(integ.x)", "--workers", "2", "--out", out)
+    assert proc.returncode == 1, proc.stderr
+    assert "variant 1: crashed: the worker process died" in proc.stderr
+    table = pd.read_parquet(out)
+    assert list(table["status"]) == ["ok", "crashed"]
+    assert table["x_end"][0] == pytest.approx(2 * T, abs=1e-9)
+    assert "2 variants: 1 ok, 1 failed" in proc.stdout
+
+
 @pytest.mark.parametrize("args, fragment", [
     (["--param", "integ.u=1:0:3", "--metric", "m=final(integ.x)"], "below its start"),
     (["--param", "integ.u=1,2", "--metric", "m=final(integ.x"], "not an expression"),
