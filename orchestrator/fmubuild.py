@@ -57,10 +57,13 @@ def _read_identity(md_path: Path) -> tuple[str, str]:
     except (OSError, etree.XMLSyntaxError) as exc:
         raise BuildError(f"{md_path}: cannot read the model description ({exc})") from None
     version = root.get("fmiVersion", "")
-    cs = root.find("CoSimulation")
-    if cs is None or not cs.get("modelIdentifier"):
-        raise BuildError(f"{md_path}: <CoSimulation modelIdentifier=...> is missing; add it")
-    return version, cs.get("modelIdentifier")
+    # a Model Exchange-only FMU names its binary in <ModelExchange>
+    iface = next((el for el in (root.find("CoSimulation"), root.find("ModelExchange"))
+                  if el is not None and el.get("modelIdentifier")), None)
+    if iface is None:
+        raise BuildError(f"{md_path}: neither <CoSimulation modelIdentifier=...> nor <ModelExchange "
+                         "modelIdentifier=...> is given; add one")
+    return version, iface.get("modelIdentifier")
 
 
 def _build_options(src_dir: Path) -> dict:

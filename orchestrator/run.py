@@ -58,6 +58,7 @@ class RunOptions:
     profiles: tuple = ()  # input profiles (scenario, replay): (signal name, positions in ticks, values, hold[, force])
     fmi_trace: tuple[str, ...] = ()  # components whose FMI calls are traced ('*': all)
     fmi_trace_file: str | None = None  # where the trace goes (None: stderr)
+    solvers: dict = field(default_factory=dict)  # Model Exchange solver per component ('*': all): 'cvode', 'rk4:h=1e-4'
 
 
 class Observer:
@@ -186,12 +187,12 @@ def check_run_outputs(plan: SystemPlan, outputs: dict, *, inputs: dict | None = 
 
 
 def load_plan(path: str, *, stop_time=None, step=None, start_time=None, params=None,
-              require_stop: bool = True) -> SystemPlan:
+              require_stop: bool = True, solvers=None) -> SystemPlan:
     from orchestrator.ssp import load_system
 
     system = load_system(path)
     return build_plan(system, step=step, stop_time=stop_time, start_time=start_time, params=params,
-                      require_stop=require_stop)
+                      require_stop=require_stop, solvers=solvers)
 
 
 
@@ -354,5 +355,5 @@ def _stats(plan, rows) -> dict:
 
 def run_system(path: str, options: RunOptions = RunOptions()) -> RunResult:
     plan = load_plan(path, stop_time=options.stop_time, step=options.step, start_time=options.start_time,
-                     params=options.params)
+                     params=options.params, solvers=options.solvers)
     return run_plan(plan, options)

@@ -20,6 +20,19 @@ def _params(items: list[str], option: str = "--param") -> dict[str, str]:
     return out
 
 
+def _solvers(items: list[str]) -> dict[str, str]:
+    """--solver COMP=SPEC (repeatable); a SPEC alone ('rk4:h=1e-4') is for every Model Exchange component."""
+    out = {}
+    for item in items or []:
+        name, sep, spec = item.partition("=")
+        if not sep or ":" in name:
+            name, spec = "*", item
+        if not name.strip() or not spec.strip():
+            raise ConfigError(f"--solver {item!r}: write it as COMP=SPEC, e.g. ball=cvode or ball=rk4:h=1e-4")
+        out[name.strip()] = spec.strip()
+    return out
+
+
 def _cpus(text: str | None) -> tuple[int, ...]:
     if not text:
         return ()
@@ -131,8 +144,10 @@ def _cmd_run(args) -> int:
                          signals=tuple(args.signals or ()), every=args.every, realtime=args.realtime, rtf=args.rtf,
                          on_overrun=args.on_overrun, rtdb=not args.no_rtdb, name=args.name, workers=args.workers,
                          cpus=_cpus(args.cpus), watchdog=args.watchdog, rt_priority=args.rt_priority,
-                         fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file)
-    plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params)
+                         fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file,
+                         solvers=_solvers(args.solver))
+    plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params,
+                     solvers=options.solvers)
     if args.input:
         from dataclasses import replace
 
@@ -143,7 +158,8 @@ def _cmd_run(args) -> int:
                  if name not in params and name.partition(".")[2] not in params}
         if start:  # each driven input starts (in initialization) from the file's value at the start time
             options = replace(options, params={**options.params, **start})
-            plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params)
+            plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params,
+                             solvers=options.solvers)
         options = replace(options, profiles=tuple(options.profiles) + tuple(profiles))
     observers, checks = [], []
     if scenario is not None:
@@ -295,6 +311,10 @@ def register(sub) -> None:
     p.add_argument("--start-values", nargs="+", action="extend", metavar="NAME=VALUE",
                    help="start values and parameters, like --param (fmpy's option; for a bare FMU the variable "
                         "names alone)")
+    p.add_argument("--solver", action="append", metavar="COMP=SPEC",
+                   help="run COMP's Model Exchange interface with this solver: cvode[:rtol=1e-6] (SUNDIALS, the "
+                        "default for an ME-only FMU), rk4[:h=0.001] or euler[:h=0.001] (fixed internal step); "
+                        "COMP '*' or a SPEC alone: every Model Exchange component")
     p.add_argument("--input", metavar="FILE.csv",
                    help="drive inputs from a CSV file: a 'time' column, then one column per input (FMPy's "
                         "convention); Real interpolated linearly, Integer/Boolean held")

@@ -215,7 +215,8 @@ class Engine:
         try:
             for idx, comp in enumerate(plan.components):
                 self._slaves.append(open_slave(comp.fmu, comp.name, description=comp.description,
-                                               logging_on=self._logging_on, trace=self._fmi_trace.tracer(comp.name))
+                                               logging_on=self._logging_on, trace=self._fmi_trace.tracer(comp.name),
+                                               solver=comp.solver)
                                     if idx in self.local else None)
             for comp, slave in self._local_pairs():
                 # parameters and start values before EnterInitializationMode where FMI allows

@@ -119,7 +119,7 @@ def measure_step_costs(plan: SystemPlan, steps: int = CALIBRATION_STEPS, timeout
 
             costs = {}
             for comp in plan.components:
-                with open_slave(comp.fmu, comp.name, description=comp.description) as slave:
+                with open_slave(comp.fmu, comp.name, description=comp.description, solver=comp.solver) as slave:
                     slave.initialize_with(comp.parameters, plan.start_time,
                                           None if plan.unbounded else plan.stop_time)
                     slave.exit_initialization()

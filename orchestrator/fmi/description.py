@@ -116,6 +116,17 @@ class FmuDescription:
     default_stop: float | None
     default_step: float | None
     units: tuple[Unit, ...] = ()  # the FMU's UnitDefinitions
+    # the interfaces the model description declares; an FMU with only Model Exchange has
+    # model_identifier (and the capability flags above) from <ModelExchange>
+    has_co_simulation: bool = True
+    model_exchange_identifier: str | None = None  # None: no Model Exchange interface
+    n_states: int = 0  # continuous states (ModelStructure/Derivatives)
+    n_event_indicators: int = 0
+    needs_completed_integrator_step: bool = True  # FMI 2 ME completedIntegratorStepNotNeeded, negated
+
+    @property
+    def has_model_exchange(self) -> bool:
+        return self.model_exchange_identifier is not None
 
     def variable(self, name: str) -> Variable:
         for v in self.variables:
@@ -182,9 +193,9 @@ def read_description(path: str) -> FmuDescription:
         md = fmpy.read_model_description(path, validate=False)
     except Exception as exc:  # fmpy raises bare Exceptions for schema and XML problems
         raise FmuLoadError(f"{path}: cannot read modelDescription.xml ({str(exc).splitlines()[0]})") from None
-    if md.coSimulation is None:
-        raise FmuLoadError(f"{path}: the FMU has no co-simulation interface (model exchange only); "
-                           "export it for co-simulation")
+    if md.coSimulation is None and md.modelExchange is None:
+        raise FmuLoadError(f"{path}: the model description declares neither <CoSimulation> nor <ModelExchange>; "
+                           "re-export the FMU with one of the two interfaces")
     v3 = md.fmiVersion.startswith("3")
     variables = []
     by_vr = {int(mv.valueReference): mv for mv in md.modelVariables if mv.valueReference is not None}
@@ -217,7 +228,8 @@ def read_description(path: str) -> FmuDescription:
             causality=mv.causality or "local", variability=mv.variability or "continuous",
             initial=mv.initial, start=start_value, unit=unit, description=mv.description or "",
             enum_items=items, is_array=is_array, shape=shape))
-    cs = md.coSimulation
+    me = md.modelExchange
+    cs = md.coSimulation or me  # a Model Exchange-only FMU: identity and flags from <ModelExchange>
     de = md.defaultExperiment
 
     def fnum(x):
@@ -239,11 +251,17 @@ def read_description(path: str) -> FmuDescription:
         guid=(md.instantiationToken if v3 else md.guid) or "",
         generation_tool=md.generationTool or "",
         variables=tuple(variables),
-        can_handle_variable_step=bool(cs.canHandleVariableCommunicationStepSize),
+        # an ME FMU is stepped by rtcosim's own solver, which takes any step
+        can_handle_variable_step=bool(getattr(cs, "canHandleVariableCommunicationStepSize", True)) or cs is me,
         can_get_set_state=bool(cs.canGetAndSetFMUstate),
         only_once_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess),
         fixed_internal_step=fnum(getattr(cs, "fixedInternalStepSize", None)),
         default_start=fnum(de.startTime) if de else None,
         default_stop=fnum(de.stopTime) if de else None,
         default_step=fnum(de.stepSize) if de else None,
+        has_co_simulation=md.coSimulation is not None,
+        model_exchange_identifier=me.modelIdentifier if me is not None else None,
+        n_states=len(getattr(md, "derivatives", None) or ()),
+        n_event_indicators=int(md.numberOfEventIndicators or 0),
+        needs_completed_integrator_step=not bool(getattr(me, "completedIntegratorStepNotNeeded", False)),
     )

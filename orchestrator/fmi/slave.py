@@ -363,6 +363,9 @@ def _fn(lib, name, restype, *argtypes):
 
 class _Fmi2Slave(Slave):
     _fmi_prefix = "fmi2"
+    _FMU_TYPE = 1  # fmi2CoSimulation (the Model Exchange slave instantiates fmi2ModelExchange)
+    _OPTIONAL = ("fmi2GetBooleanStatus", "fmi2GetRealStatus")
+    _interface_text = "co-simulation"
     _status_name = staticmethod(lambda s: _STATUS2[s] if 0 <= s < len(_STATUS2) else f"status {s}")
     _WIRE_FN = {WIRE_F64: "Real", WIRE_I32: "Integer", WIRE_BOOL2: "Boolean", WIRE_STR: "String"}
 
@@ -389,7 +392,7 @@ class _Fmi2Slave(Slave):
             "fmi2GetBooleanStatus": _fn(L, "fmi2GetBooleanStatus", c_int, v, c_int, POINTER(c_int32)),
             "fmi2GetRealStatus": _fn(L, "fmi2GetRealStatus", c_int, v, c_int, POINTER(c_double)),
         }
-        missing = [k for k, f in self._f.items() if f is None and k not in ("fmi2GetBooleanStatus", "fmi2GetRealStatus")]
+        missing = [k for k, f in self._f.items() if f is None and k not in self._OPTIONAL]
         self._setters, self._getters = {}, {}
         for wire, suffix in self._WIRE_FN.items():
             ct = _WIRE_CTYPES[wire]
@@ -400,7 +403,7 @@ class _Fmi2Slave(Slave):
             self._setters[wire], self._getters[wire] = s, g
         if missing:
             raise FmuLoadError(f"{self.fmu_path}: the binary lacks {', '.join(missing)}; it is not a complete "
-                               "FMI 2.0 co-simulation FMU")
+                               f"FMI 2.0 {self._interface_text} FMU")
 
     def _instantiate(self, logging_on):
         ffi, log = _fmilog()
@@ -409,7 +412,7 @@ class _Fmi2Slave(Slave):
             raise FmuLoadError(f"{self.fmu_path}: out of memory allocating the FMI 2 callbacks of '{self.name}'")
         self._callbacks = _address(ffi, callbacks)
         res = Path(self._ext.dir, "resources").resolve().as_uri() + "/"
-        self._instance = self._f["fmi2Instantiate"](self.name.encode(), 1, self.description.guid.encode(),
+        self._instance = self._f["fmi2Instantiate"](self.name.encode(), self._FMU_TYPE, self.description.guid.encode(),
                                                     res.encode(), self._callbacks, 0, int(logging_on))
         drain_log()
         if not self._instance:
@@ -571,12 +574,22 @@ class _Fmi3Slave(Slave):
 
 
 def open_slave(fmu_path: str, name: str, *, description: FmuDescription | None = None,
-               logging_on: bool = False, trace=None) -> Slave:
+               logging_on: bool = False, trace=None, solver=None) -> Slave:
     """Extract, load and instantiate the FMU at ``fmu_path`` as instance ``name``;
-    ``trace`` (a ``trace.Tracer``, or None) traces every FMI call it makes."""
+    ``trace`` (a ``trace.Tracer``, or None) traces every FMI call it makes. ``solver``
+    (a ``modelexchange.SolverOptions``) instantiates its Model Exchange interface instead,
+    stepped by that solver behind the same interface."""
     if description is None:
         if not os.path.exists(fmu_path):
             raise FmuLoadError(f"{fmu_path}: FMU file not found; check the component's source path")
         description = read_description(fmu_path)
+    if solver is not None:
+        from orchestrator.fmi.modelexchange import open_model_exchange
+
+        return open_model_exchange(fmu_path, name, solver=solver, description=description, logging_on=logging_on,
+                                   trace=trace)
+    if not description.has_co_simulation:
+        raise FmuLoadError(f"{fmu_path}: component '{name}': the FMU has only a Model Exchange interface; "
+                           "give it a solver (--solver NAME=cvode) or let the plan choose one")
     cls = _Fmi3Slave if description.fmi_version.startswith("3") else _Fmi2Slave
     return cls(fmu_path, name, description=description, logging_on=logging_on, trace=trace)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from orchestrator.errors import ValidationError
 from orchestrator.fmi.description import FmuDescription, read_description
+from orchestrator.plan.interface import check_solver_names
 from orchestrator.fmi.values import parse_value
 from orchestrator.plan.components import ParameterSources, plan_component, split_params
 from orchestrator.plan.connections import SystemUnits, compile_connections
@@ -53,12 +54,14 @@ def _read_descriptions(system: SystemStructure, given, problems: list[str]) -> d
 
 def build_plan(system: SystemStructure, *, step: float | None = None, stop_time: float | None = None,
                start_time: float | None = None, params: dict[str, str] | None = None,
-               descriptions: dict[str, FmuDescription] | None = None, require_stop: bool = True) -> SystemPlan:
+               descriptions: dict[str, FmuDescription] | None = None, require_stop: bool = True,
+               solvers: dict[str, str] | None = None) -> SystemPlan:
     """Join ``system`` with its FMUs into a SystemPlan; raise ValidationError listing every problem.
 
     ``require_stop=False`` lets a system without a stop time be inspected (``info``).
     ``params`` maps dotted names (``comp.var`` or a root connector) to text values from the
-    command line; they win over the system description's parameter values.
+    command line; they win over the system description's parameter values. ``solvers``
+    maps component names (or '*') to Model Exchange solver specs (``plan.interface``).
     """
     problems: list[str] = []
     notes: list[str] = list(getattr(system, "warnings", ()) or ())
@@ -80,8 +83,9 @@ def build_plan(system: SystemStructure, *, step: float | None = None, stop_time:
     problems.extend(data_problems)
     sources = ParameterSources(data_values, cli_by_comp)
     comps = tuple(plan_component(comp, descriptions[comp.name], tb.h, comp_vars[comp.name], table, units, sources,
-                                 transfers, post, comp.where or system.file, problems, notes)
+                                 transfers, post, comp.where or system.file, problems, notes, solvers)
                   for comp in system.components if comp.name in descriptions)
+    check_solver_names(solvers, system.components, problems)
 
     signals = table.with_root_starts(root_values)
     if problems:

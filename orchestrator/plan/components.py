@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from orchestrator.fmi.description import FmuDescription, Variable
 from orchestrator.fmi.values import coerce as _coerce
 from orchestrator.plan.connections import SystemUnits
+from orchestrator.plan.interface import choose_solver
 from orchestrator.plan.model import ComponentPlan, Transfer, coerce_signal_value
 from orchestrator.plan.signals import SignalTable
 from orchestrator.plan.timebase import check_step_fits, rate_multiple
@@ -175,11 +176,12 @@ def _io(comp_name: str, d: FmuDescription, table: SignalTable, causality: str) -
 def plan_component(comp: Component, d: FmuDescription, h: float, vars_: dict[str, Variable], table: SignalTable,
                    units: SystemUnits, sources: ParameterSources, transfers: dict[str, list[Transfer]],
                    post: dict[str, list[Transfer]], where: str, problems: list[str],
-                   notes: list[str] | None = None) -> ComponentPlan:
+                   notes: list[str] | None = None, solvers: dict | None = None) -> ComponentPlan:
     """One component's plan: rate (and whether the FMU can take that step), parameters, I/O."""
     k = rate_multiple(comp, h, where, problems)
     check_step_fits(comp.name, d, k * h, where, problems, notes)
     parameters = _parameters(comp, d, vars_, units, sources, where, problems)
+    solver = choose_solver(comp, d, solvers, where, problems)
     return ComponentPlan(comp.name, comp.source, d, k, comp.worker, _io(comp.name, d, table, "input"),
                          _io(comp.name, d, table, "output"), parameters, tuple(transfers[comp.name]),
-                         tuple(post[comp.name]))
+                         tuple(post[comp.name]), solver=solver)

@@ -120,6 +120,8 @@ class Component:
     step_size: float | None = None  # OSP per-component stepSize, seconds
     worker: int | None = None  # worker process index (project annotation)
     where: str = ""
+    implementation: str | None = None  # ssd:Component@implementation: None/'any', 'ModelExchange', 'CoSimulation'
+    solver: str | None = None  # rt:Component@solver: a Model Exchange solver ('cvode', 'rk4:h=1e-4', ...)
 
 
 @dataclass(frozen=True)

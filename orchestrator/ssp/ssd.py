@@ -222,9 +222,7 @@ class SsdReader:
         node = Node("component", name, path, doc, el, where, parent=parent)
         node.connectors = self._read_connectors(doc, el, node)
         node.bindings = [(b, doc, None) for b in bindings(el)]
-        if el.get("implementation") not in (None, "any", "CoSimulation"):
-            self.problems.warn(where, f"{title}@implementation", f"asks for the FMU's {el.get('implementation')} "
-                               "interface; the reader does not record it (the FMI layer chooses the interface)")
+        node.implementation = el.get("implementation")  # the plan checks it against the FMU's interfaces
         if source is not None:
             node.source = source
             node.source_display = self.files.display(source)
@@ -311,10 +309,11 @@ class SsdReader:
                 for x in self._rt_children(doc, ann, ("Component",), "on a component"):
                     node.rate = self._rt_int(doc, x, "rate", MIN_RATE, node.rate)
                     node.worker = self._rt_int(doc, x, "worker", MIN_WORKER, node.worker)
+                    node.solver = x.get("solver", node.solver)  # checked by the plan (parse_solver)
                     for a in x.attrib:
-                        if a not in ("rate", "worker"):
+                        if a not in ("rate", "worker", "solver"):
                             self.problems.add(doc.at(x), f"rt:Component@{a}", "is not a known attribute",
-                                              "use rate=\"N\" and/or worker=\"N\"")
+                                              "use rate=\"N\", worker=\"N\" and/or solver=\"cvode|rk4:h=..|euler:h=..\"")
             elif atype in OSP_ANNOTATION_TYPES:
                 step = read_step_size_hint(doc, ann, self.problems)
                 if step is not None:

@@ -53,6 +53,8 @@ class Node:
     rate: int | None = None
     worker: int | None = None
     step_size: float | None = None
+    implementation: str | None = None
+    solver: str | None = None
     children: dict[str, Node] = field(default_factory=dict)
     connections: list[tuple[etree._Element, XmlDoc]] = field(default_factory=list)
     index: dict[str, Node] | None = None

@@ -1,0 +1,281 @@
+/* tf_me2.h - the FMI 2.0 Model Exchange functions of a test FMU (ME only).
+ *
+ * A model source defines, then includes this header:
+ *   ME_IDENTIFIER, ME_GUID      strings of the model description
+ *   ME_NR, ME_NI                number of Real / Integer variables (Real VR 0 is time;
+ *                               Integer VRs are numbered after the Reals: ME_NR .. ME_NR+ME_NI-1)
+ *   ME_NX, ME_NZ                continuous states, event indicators
+ *   static const int ME_STATE_VR[ME_NX]  the Real VR of each state (its derivative is computed)
+ *   static void me_start(MeInst *m)                 start values into r[] / i[]
+ *   static void me_initialize(MeInst *m)            at ExitInitializationMode (may set next_time)
+ *   static void me_derivatives(MeInst *m, double *dx)
+ *   static void me_indicators(MeInst *m, double *z)
+ *   static void me_outputs(MeInst *m)               recompute outputs from states (before every get)
+ *   static void me_event(MeInst *m, fmi2EventInfo *ev)  the discrete update of one event iteration
+ *   static int  me_step_event(MeInst *m)            completedIntegratorStep: ask for event mode?
+ *
+ * Only what the models need: no FMU state, no directional derivatives (those return
+ * fmi2Error). Setting time-dependent values follows the FMI 2 state machine loosely:
+ * states only in continuous-time mode, inputs and tunable parameters at any time.
+ */
+#ifndef TF_ME2_H
+#define TF_ME2_H
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+typedef struct MeInst MeInst;
+static void me_start(MeInst *m);
+static void me_initialize(MeInst *m);
+static void me_derivatives(MeInst *m, double *dx);
+static void me_indicators(MeInst *m, double *z);
+static void me_outputs(MeInst *m);
+static void me_event(MeInst *m, fmi2EventInfo *ev);
+static int me_step_event(MeInst *m);
+
+enum { ME_INSTANTIATED, ME_INIT, ME_EVENT, ME_CONTINUOUS, ME_TERMINATED };
+
+struct MeInst {
+    double r[ME_NR];
+    int i[ME_NI > 0 ? ME_NI : 1];
+    int mode;
+    double next_time; /* INFINITY: no time event */
+    int pending_step_event;
+    int terminate;
+    fmi2CallbackFunctions cb;
+    char name[128];
+};
+
+static void me_log(MeInst *m, fmi2Status st, const char *fmt, const char *fn) {
+    if (m->cb.logger) m->cb.logger(m->cb.componentEnvironment, m->name, st, "logStatusError", fmt, fn, ME_IDENTIFIER);
+}
+
+static fmi2Status me_unsupported(fmi2Component c, const char *fn) {
+    if (c) me_log((MeInst *)c, fmi2Error, "%s: not supported by %s (a Model Exchange test FMU)", fn);
+    return fmi2Error;
+}
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    (void)c; (void)on; (void)n; (void)cats;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String res,
+                              const fmi2CallbackFunctions *f, fmi2Boolean visible, fmi2Boolean logging) {
+    (void)res; (void)visible; (void)logging;
+    if (type != fmi2ModelExchange || !guid || strcmp(guid, ME_GUID) != 0) {
+        if (f && f->logger)
+            f->logger(f->componentEnvironment, name ? name : "", fmi2Error, "logStatusError",
+                      "fmi2Instantiate: %s is a Model Exchange FMU with GUID %s (asked: type %d, GUID %s)",
+                      ME_IDENTIFIER, ME_GUID, (int)type, guid ? guid : "(null)");
+        return NULL;
+    }
+    MeInst *m = (MeInst *)calloc(1, sizeof(MeInst));
+    if (!m) return NULL;
+    if (f) m->cb = *f;
+    snprintf(m->name, sizeof m->name, "%s", name ? name : "");
+    m->next_time = INFINITY;
+    me_start(m);
+    return m;
+}
+
+void fmi2FreeInstance(fmi2Component c) { free(c); }
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real t0, fmi2Boolean stopDef,
+                               fmi2Real stop) {
+    (void)tolDef; (void)tol; (void)stopDef; (void)stop;
+    ((MeInst *)c)->r[0] = t0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { ((MeInst *)c)->mode = ME_INIT; return fmi2OK; }
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    MeInst *m = (MeInst *)c;
+    me_initialize(m);
+    m->mode = ME_EVENT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) { ((MeInst *)c)->mode = ME_TERMINATED; return fmi2OK; }
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    MeInst *m = (MeInst *)c;
+    memset(m->r, 0, sizeof m->r);
+    memset(m->i, 0, sizeof m->i);
+    m->mode = ME_INSTANTIATED;
+    m->next_time = INFINITY;
+    me_start(m);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
+    MeInst *m = (MeInst *)c;
+    me_outputs(m);
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] >= ME_NR) return me_unsupported(c, "fmi2GetReal of an unknown value reference");
+        v[k] = m->r[vr[k]];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
+    MeInst *m = (MeInst *)c;
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] < ME_NR || vr[k] >= ME_NR + ME_NI) return me_unsupported(c, "fmi2GetInteger of an unknown value reference");
+        v[k] = m->i[vr[k] - ME_NR];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
+    (void)vr; (void)v;
+    return n ? me_unsupported(c, "fmi2GetBoolean") : fmi2OK;
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
+    (void)vr; (void)v;
+    return n ? me_unsupported(c, "fmi2GetString") : fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
+    MeInst *m = (MeInst *)c;
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] == 0 || vr[k] >= ME_NR) return me_unsupported(c, "fmi2SetReal of time or an unknown value reference");
+        m->r[vr[k]] = v[k];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
+    MeInst *m = (MeInst *)c;
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] < ME_NR || vr[k] >= ME_NR + ME_NI) return me_unsupported(c, "fmi2SetInteger of an unknown value reference");
+        m->i[vr[k] - ME_NR] = v[k];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]) {
+    (void)vr; (void)v;
+    return n ? me_unsupported(c, "fmi2SetBoolean") : fmi2OK;
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
+    (void)vr; (void)v;
+    return n ? me_unsupported(c, "fmi2SetString") : fmi2OK;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return me_unsupported(c, "fmi2GetFMUstate"); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)s; return me_unsupported(c, "fmi2SetFMUstate"); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return me_unsupported(c, "fmi2FreeFMUstate"); }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
+    (void)s; (void)n;
+    return me_unsupported(c, "fmi2SerializedFMUstateSize");
+}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
+    (void)s; (void)b; (void)n;
+    return me_unsupported(c, "fmi2SerializeFMUstate");
+}
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) {
+    (void)s; (void)b; (void)n;
+    return me_unsupported(c, "fmi2DeSerializeFMUstate");
+}
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference z[], size_t nz, const fmi2Real dv[], fmi2Real dz[]) {
+    (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz;
+    return me_unsupported(c, "fmi2GetDirectionalDerivative");
+}
+
+/* ---- Model Exchange ------------------------------------------------------------------ */
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { ((MeInst *)c)->mode = ME_EVENT; return fmi2OK; }
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *ev) {
+    MeInst *m = (MeInst *)c;
+    ev->newDiscreteStatesNeeded = fmi2False;
+    ev->terminateSimulation = fmi2False;
+    ev->nominalsOfContinuousStatesChanged = fmi2False;
+    ev->valuesOfContinuousStatesChanged = fmi2False;
+    me_event(m, ev);
+    ev->nextEventTimeDefined = isfinite(m->next_time) ? fmi2True : fmi2False;
+    ev->nextEventTime = isfinite(m->next_time) ? m->next_time : 0.0;
+    if (ev->terminateSimulation) m->terminate = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { ((MeInst *)c)->mode = ME_CONTINUOUS; return fmi2OK; }
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetPrior, fmi2Boolean *enterEventMode,
+                                       fmi2Boolean *terminateSimulation) {
+    MeInst *m = (MeInst *)c;
+    (void)noSetPrior;
+    *enterEventMode = me_step_event(m) ? fmi2True : fmi2False;
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((MeInst *)c)->r[0] = t; return fmi2OK; }
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    MeInst *m = (MeInst *)c;
+    if (nx != ME_NX) return me_unsupported(c, "fmi2SetContinuousStates with the wrong number of states");
+    for (size_t k = 0; k < nx; k++) m->r[ME_STATE_VR[k]] = x[k];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
+    if (nx != ME_NX) return me_unsupported(c, "fmi2GetDerivatives with the wrong number of states");
+    me_derivatives((MeInst *)c, dx);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
+    if (nz != ME_NZ) return me_unsupported(c, "fmi2GetEventIndicators with the wrong number of indicators");
+    if (nz) me_indicators((MeInst *)c, z);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    MeInst *m = (MeInst *)c;
+    if (nx != ME_NX) return me_unsupported(c, "fmi2GetContinuousStates with the wrong number of states");
+    for (size_t k = 0; k < nx; k++) x[k] = m->r[ME_STATE_VR[k]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    (void)c;
+    for (size_t k = 0; k < nx; k++) x[k] = 1.0;
+    return fmi2OK;
+}
+
+/* Co-Simulation functions: exported (a complete FMI 2 binary), not supported. */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[],
+                                       const fmi2Real v[]) {
+    (void)vr; (void)n; (void)o; (void)v;
+    return me_unsupported(c, "fmi2SetRealInputDerivatives");
+}
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer o[],
+                                        fmi2Real v[]) {
+    (void)vr; (void)n; (void)o; (void)v;
+    return me_unsupported(c, "fmi2GetRealOutputDerivatives");
+}
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean nsp) {
+    (void)t; (void)h; (void)nsp;
+    return me_unsupported(c, "fmi2DoStep");
+}
+fmi2Status fmi2CancelStep(fmi2Component c) { return me_unsupported(c, "fmi2CancelStep"); }
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) { (void)s; (void)v; return me_unsupported(c, "fmi2GetStatus"); }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) { (void)s; (void)v; return me_unsupported(c, "fmi2GetRealStatus"); }
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) { (void)s; (void)v; return me_unsupported(c, "fmi2GetIntegerStatus"); }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) { (void)s; (void)v; return me_unsupported(c, "fmi2GetBooleanStatus"); }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) { (void)s; (void)v; return me_unsupported(c, "fmi2GetStringStatus"); }
+
+#endif
