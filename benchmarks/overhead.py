@@ -11,6 +11,13 @@ the previous tick (the stepping contract).
   (c) C             : the same loop in C (benchmarks/c_floor.c), the floor of the calls
   rtcosim           : Engine.advance over the same system (compiled tick loop)
 
+Model Exchange rows: one ME FMU (VanDerPol, BouncingBall with its state events) run for
+the same simulated time, communication step and tolerance by rtcosim's solver loop
+(orchestrator/fmi/modelexchange.py, stepped by the compiled tick loop through its doStep
+callback) and by fmpy's own loop (fmpy.simulate_fmu, solver CVode or Euler, its output
+interval = the communication step), per macro step, whole runs (set-up included) and,
+for rtcosim, the steps alone.
+
 Each figure is the median over repeated blocks, all measured in this one run; the
 headline is rtcosim's cost as a ratio of (a), the floor for Python code.
 
@@ -193,6 +200,61 @@ def rtcosim_loop(system: SystemStructure):
     return run
 
 
+ME_STEP = 0.01  # communication step = fmpy's output interval
+ME_TOL = 1e-6
+ME_CASES = (("VanDerPol", "cvode", "CVode"), ("BouncingBall", "cvode", "CVode"), ("VanDerPol", "euler", "Euler"))
+ME_EULER_STEP = 1e-3
+
+
+def _me_plan(fmu: Path, method: str, stop: float):
+    from orchestrator.ssp.model import Component
+
+    system = SystemStructure(name="me", file="bench.ssd", ssp_version="1.0",
+                             components=(Component("m", str(fmu)),), connections=(), base_step=ME_STEP,
+                             start_time=0.0, stop_time=stop)
+    spec = f"cvode:rtol={ME_TOL}" if method == "cvode" else f"euler:h={ME_EULER_STEP}"
+    return build_plan(system, solvers={"m": spec})
+
+
+def rtcosim_me(fmu: Path, method: str, stop: float) -> tuple[float, float]:
+    """(whole run, steps alone) in ns per macro step."""
+    t0 = time.perf_counter_ns()
+    engine = Engine(_me_plan(fmu, method, stop))
+    engine.initialize()
+    t1 = time.perf_counter_ns()
+    engine.advance(engine.plan.n_end)
+    t2 = time.perf_counter_ns()
+    engine.close()
+    t3 = time.perf_counter_ns()
+    n = engine.plan.n_end
+    return (t3 - t0) / n, (t2 - t1) / n
+
+
+def fmpy_me(unzipped: str, solver: str, stop: float) -> float:
+    import fmpy
+
+    t0 = time.perf_counter_ns()
+    fmpy.simulate_fmu(unzipped, fmi_type="ModelExchange", solver=solver, relative_tolerance=ME_TOL,
+                      output_interval=ME_STEP, step_size=ME_EULER_STEP if solver == "Euler" else None,
+                      stop_time=stop, record_events=False)
+    return (time.perf_counter_ns() - t0) / round(stop / ME_STEP)
+
+
+def model_exchange_rows(fmus, stop: float, repeats: int):
+    rows = []
+    for name, method, fmpy_solver in ME_CASES:
+        ex = _Extracted(fmus[name])
+        # alternate the two, so a burst of load on the machine hits both alike
+        ours, ours_steps, theirs = [], [], []
+        for _ in range(repeats):
+            whole, steps = rtcosim_me(fmus[name], method, stop)
+            ours.append(whole)
+            ours_steps.append(steps)
+            theirs.append(fmpy_me(ex.dir, fmpy_solver, stop))
+        rows.append((name, method, statistics.median(ours), statistics.median(ours_steps), statistics.median(theirs)))
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer steps (finishes within 60 s)")
@@ -212,6 +274,16 @@ def main() -> None:
     for n, a, b, c, r in rows:
         print(f"{n:>5} {a / 1e3:>14.2f} {b / 1e3:>12.2f} {c / 1e3:>9.3f} {r / 1e3:>11.3f} {r / a:>12.3f} {r / c:>12.2f}")
     print(f"(median of {repeats} blocks; per macro step; every FMU steps each tick)")
+    me_stop = 2.0 if args.quick else 10.0
+    me = model_exchange_rows(fmus, me_stop, 3 if args.quick else 5)
+    print()
+    print(f"Model Exchange, {me_stop:g} s simulated, step {ME_STEP} s, rtol {ME_TOL:g} (euler: h {ME_EULER_STEP}), "
+          "us per macro step")
+    print(f"{'FMU':>13} {'solver':>7} {'rtcosim run':>12} {'rtcosim steps':>14} {'fmpy simulate':>14} "
+          f"{'rtcosim/fmpy':>13}")
+    for name, method, whole, steps_only, theirs in me:
+        print(f"{name:>13} {method:>7} {whole / 1e3:>12.1f} {steps_only / 1e3:>14.1f} {theirs / 1e3:>14.1f} "
+              f"{whole / theirs:>13.3f}")
     n, a, b, c, r = rows[-1]
     print(f"headline: overhead ratio vs ctypes floor (20 FMUs) = {r / a:.3f}")
 

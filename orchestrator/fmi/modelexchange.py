@@ -23,8 +23,9 @@ co-simulation FMU reports fmi2Terminated with its last successful time.
 
 Solvers (``SolverOptions``, chosen per component, see ``parse_solver``):
   cvode   SUNDIALS CVode (BDF, dense Newton) through fmpy's binding ``fmpy.sundials`` with
-          its root finding for state events; the stop time is set to each communication
-          point, so CVode never integrates past it with inputs that are about to change.
+          its root finding for state events; for an FMU with inputs the stop time is set to
+          each communication point, so CVode never integrates past it with inputs that are
+          about to change (without inputs it steps freely and interpolates, as fmpy does).
   rk4     classic Runge-Kutta, fixed internal step (each macro segment split into equal
           steps no longer than ``step``), state events located by bisection on the step.
   euler   explicit Euler, likewise.
@@ -143,6 +144,8 @@ class ModelExchangeSlave(_Fmi2Slave):
         self._callbacks_keep: list = []
         self._ended_at: float | None = None
         self.nx, self.nz = description.n_states, description.n_event_indicators
+        # inputs change at communication points: CVode must not integrate past them
+        self.has_inputs = any(v.causality == "input" for v in description.variables)
         # the binary named by <ModelExchange> (it may differ from the co-simulation one)
         super().__init__(fmu_path, name, description=replace(
             description, model_identifier=description.model_exchange_identifier), logging_on=logging_on, trace=trace)
@@ -173,28 +176,47 @@ class ModelExchangeSlave(_Fmi2Slave):
     def _call(self, function: str, *args) -> int:
         return self._check(function, self._f[function](self._instance, *args))
 
-    def _vec(self, function: str, arr: np.ndarray) -> np.ndarray:
-        self._call(function, arr.ctypes.data_as(POINTER(c_double)), len(arr))
+    def _vec(self, function: str, arr: np.ndarray, ptr) -> np.ndarray:
+        self._call(function, ptr, len(arr))
         return arr
 
+    def _bind_hot_path(self) -> None:
+        """Work vectors with their ctypes pointers, and the functions the solvers call most,
+        made once (after tracing has wrapped the function table)."""
+        pd = POINTER(c_double)
+        self._xbuf, self._dxbuf, self._zbuf = np.empty(self.nx), np.empty(self.nx), np.empty(self.nz)
+        self._xptr, self._dxptr, self._zptr = (b.ctypes.data_as(pd) for b in (self._xbuf, self._dxbuf, self._zbuf))
+        f = self._f
+        self._fn_time, self._fn_set_x, self._fn_der = (f["fmi2SetTime"], f["fmi2SetContinuousStates"],
+                                                        f["fmi2GetDerivatives"])
+
     def _set_state(self, t: float, x: np.ndarray) -> None:
-        self._call("fmi2SetTime", t)
+        inst = self._instance
+        self._xbuf[:] = x
+        st = self._fn_time(inst, t)
         if self.nx:
-            self._vec("fmi2SetContinuousStates", x)
+            st = max(st, self._fn_set_x(inst, self._xptr, self.nx))
+        if st > 1:
+            self._check("fmi2SetTime/fmi2SetContinuousStates", st)
 
     def derivatives(self, t: float, x: np.ndarray) -> np.ndarray:
+        """dx/dt at (t, x), a new array (the FMU's time and states are left at t, x)."""
         self._set_state(t, x)
-        return self._vec("fmi2GetDerivatives", np.empty(self.nx))
+        st = self._fn_der(self._instance, self._dxptr, self.nx)
+        if st > 1:
+            self._check("fmi2GetDerivatives", st)
+        return self._dxbuf.copy()
 
     def indicators(self) -> np.ndarray:
-        return self._vec("fmi2GetEventIndicators", np.empty(self.nz))
+        return self._vec("fmi2GetEventIndicators", self._zbuf, self._zptr).copy()
 
     def states(self) -> np.ndarray:
-        return self._vec("fmi2GetContinuousStates", np.empty(self.nx))
+        return self._vec("fmi2GetContinuousStates", self._xbuf, self._xptr).copy()
 
     # -- initialization and events -------------------------------------------------------
     def exit_initialization(self):
         super().exit_initialization()  # FMI 2 ME: now in event mode
+        self._bind_hot_path()
         t0 = self.time or 0.0
         self._t = t0
         self._next_event = math.inf
@@ -417,14 +439,14 @@ class _CVode:
                     self._error.append(exc)
             return call
 
-        pd = POINTER(c_double)
+        # fmpy hands the callbacks POINTER(c_double) vectors of its N_Vectors, passed on as they are
         self.solver = CVodeSolver(
             nx=s.nx, nz=s.nz,
-            get_x=guarded(lambda p, n: s._call("fmi2GetContinuousStates", ctypes.cast(p, pd), n)),
-            set_x=guarded(lambda p, n: s._call("fmi2SetContinuousStates", ctypes.cast(p, pd), n)),
-            get_dx=guarded(lambda p, n: s._call("fmi2GetDerivatives", ctypes.cast(p, pd), n)),
-            get_z=guarded(lambda p, n: s._call("fmi2GetEventIndicators", ctypes.cast(p, pd), n)),
-            get_nominals=guarded(lambda p, n: s._call("fmi2GetNominalsOfContinuousStates", ctypes.cast(p, pd), n)),
+            get_x=guarded(lambda p, n: s._call("fmi2GetContinuousStates", p, n)),
+            set_x=guarded(lambda p, n: s._call("fmi2SetContinuousStates", p, n)),
+            get_dx=guarded(lambda p, n: s._call("fmi2GetDerivatives", p, n)),
+            get_z=guarded(lambda p, n: s._call("fmi2GetEventIndicators", p, n)),
+            get_nominals=guarded(lambda p, n: s._call("fmi2GetNominalsOfContinuousStates", p, n)),
             set_time=guarded(lambda t: s._call("fmi2SetTime", t)),
             input=_NoInput(), startTime=t0, relativeTolerance=slave.solver.tolerance, maxNumSteps=100000)
         self._raise()
@@ -440,7 +462,8 @@ class _CVode:
         self._raise()
 
     def advance(self, t0: float, t1: float) -> tuple[float, bool]:
-        self._set_stop(self.solver.cvode_mem, t1)  # never past the communication point
+        if self.s.has_inputs:  # never past the communication point, where inputs may change
+            self._set_stop(self.solver.cvode_mem, t1)
         try:
             _flag, roots, reached = self.solver.step(t0, t1)
         except RuntimeError as exc:  # fmpy's message names the CVode error
