@@ -25,6 +25,7 @@ from fmpy.validation import validate_fmu
 
 FMI2_NAMES = ["Gain", "Integrator", "Counter", "Feedthrough", "Faulty", "FixedStep", "Loop", "TireParams", "Latch"]
 FMI3_NAMES = ["Gain3", "Integrator3", "Feedthrough3", "Faulty3", "FixedStep3", "TableParams3", "Latch3", "Substep3"]
+ME_NAMES = ["BouncingBall", "VanDerPol", "TimeEvent"]  # FMI 2.0 Model Exchange only (tests/test_model_exchange.py)
 ALL_NAMES = FMI2_NAMES + FMI3_NAMES
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
@@ -175,16 +176,19 @@ def _parse_scalar(vtype, text):
 # ---------------------------------------------------------------------------- all FMUs
 
 def test_every_test_fmu_is_built(test_fmus):
-    assert sorted(test_fmus) == sorted(ALL_NAMES)
+    assert sorted(test_fmus) == sorted(ALL_NAMES + ME_NAMES)
     for name, path in test_fmus.items():
         assert path.name == f"{name}.fmu" and path.stat().st_size > 0
 
 
-@pytest.mark.parametrize("name", ALL_NAMES)
+@pytest.mark.parametrize("name", ALL_NAMES + ME_NAMES)
 def test_fmpy_validation_finds_no_problem(test_fmus, name):
     assert validate_fmu(str(test_fmus[name])) == []
     md = read_model_description(str(test_fmus[name]))
-    assert md.fmiVersion == ("2.0" if name in FMI2_NAMES else "3.0")
+    assert md.fmiVersion == ("2.0" if name in FMI2_NAMES + ME_NAMES else "3.0")
+    if name in ME_NAMES:  # Model Exchange only
+        assert md.coSimulation is None and md.modelExchange.modelIdentifier == name
+        return
     assert md.coSimulation.modelIdentifier == name
     assert md.coSimulation.canGetAndSetFMUstate
 

@@ -24,7 +24,8 @@ import numpy as np
 
 from orchestrator.errors import FmuCallError, SimulationError
 from orchestrator.fmi.description import STORE_F64, STORE_STR
-from orchestrator.fmi.slave import Slave, drain_log, open_slave
+from orchestrator.fmi.modelexchange import open_component
+from orchestrator.fmi.slave import Slave, drain_log
 from orchestrator.fmi.trace import FmiTraceConfig
 from orchestrator.engine.loop import TickLoop
 from orchestrator.native import TICKLOOP as TL
@@ -214,7 +215,7 @@ class Engine:
                 self._put_store(s, s.start)
         try:
             for idx, comp in enumerate(plan.components):
-                self._slaves.append(open_slave(comp.fmu, comp.name, description=comp.description,
+                self._slaves.append(open_component(comp.fmu, comp.name, description=comp.description,
                                                logging_on=self._logging_on, trace=self._fmi_trace.tracer(comp.name),
                                                solver=comp.solver)
                                     if idx in self.local else None)

@@ -115,11 +115,11 @@ def measure_step_costs(plan: SystemPlan, steps: int = CALIBRATION_STEPS, timeout
         try:
             _die_with_parent()
             signal.signal(signal.SIGINT, signal.SIG_IGN)
-            from orchestrator.fmi.slave import open_slave
+            from orchestrator.fmi.modelexchange import open_component
 
             costs = {}
             for comp in plan.components:
-                with open_slave(comp.fmu, comp.name, description=comp.description, solver=comp.solver) as slave:
+                with open_component(comp.fmu, comp.name, description=comp.description, solver=comp.solver) as slave:
                     slave.initialize_with(comp.parameters, plan.start_time,
                                           None if plan.unbounded else plan.stop_time)
                     slave.exit_initialization()

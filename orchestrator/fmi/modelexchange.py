@@ -43,10 +43,11 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from orchestrator.errors import ConfigError, FmuCallError, FmuLoadError
-from orchestrator.fmi.description import FmuDescription
-from orchestrator.fmi.slave import NativeHandle, StepResult, _fn, _Fmi2Slave, _log_by_env, drain_log
+from orchestrator.fmi.description import FmuDescription, read_description
+from orchestrator.fmi.slave import NativeHandle, StepResult, _fn, _Fmi2Slave, _log_by_env, drain_log, open_slave
 
-__all__ = ["SolverOptions", "parse_solver", "ModelExchangeSlave", "open_model_exchange", "cvode_available",
+__all__ = ["SolverOptions", "parse_solver", "ModelExchangeSlave", "open_model_exchange", "open_component",
+           "cvode_available",
            "SOLVERS", "DEFAULT_TOLERANCE", "DEFAULT_FIXED_STEP"]
 
 SOLVERS = ("cvode", "rk4", "euler")
@@ -491,3 +492,15 @@ def open_model_exchange(fmu_path: str, name: str, *, solver: SolverOptions, desc
                            "co-simulation interface or use an FMI 2.0 Model Exchange export")
     return ModelExchangeSlave(fmu_path, name, solver=solver, description=description, logging_on=logging_on,
                               trace=trace)
+
+
+def open_component(fmu_path: str, name: str, *, description: FmuDescription | None = None, logging_on: bool = False,
+                   trace=None, solver: SolverOptions | None = None):
+    """The slave of one planned component: its Model Exchange interface stepped by
+    ``solver`` when one is given (``ComponentPlan.solver``), else ``slave.open_slave``."""
+    if solver is None:
+        return open_slave(fmu_path, name, description=description, logging_on=logging_on, trace=trace)
+    if description is None:
+        description = read_description(fmu_path)
+    return open_model_exchange(fmu_path, name, solver=solver, description=description, logging_on=logging_on,
+                               trace=trace)

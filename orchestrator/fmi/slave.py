@@ -574,20 +574,14 @@ class _Fmi3Slave(Slave):
 
 
 def open_slave(fmu_path: str, name: str, *, description: FmuDescription | None = None,
-               logging_on: bool = False, trace=None, solver=None) -> Slave:
-    """Extract, load and instantiate the FMU at ``fmu_path`` as instance ``name``;
-    ``trace`` (a ``trace.Tracer``, or None) traces every FMI call it makes. ``solver``
-    (a ``modelexchange.SolverOptions``) instantiates its Model Exchange interface instead,
-    stepped by that solver behind the same interface."""
+               logging_on: bool = False, trace=None) -> Slave:
+    """Extract, load and instantiate the FMU at ``fmu_path`` as instance ``name`` (its
+    co-simulation interface; ``modelexchange.open_component`` also runs Model Exchange);
+    ``trace`` (a ``trace.Tracer``, or None) traces every FMI call it makes."""
     if description is None:
         if not os.path.exists(fmu_path):
             raise FmuLoadError(f"{fmu_path}: FMU file not found; check the component's source path")
         description = read_description(fmu_path)
-    if solver is not None:
-        from orchestrator.fmi.modelexchange import open_model_exchange
-
-        return open_model_exchange(fmu_path, name, solver=solver, description=description, logging_on=logging_on,
-                                   trace=trace)
     if not description.has_co_simulation:
         raise FmuLoadError(f"{fmu_path}: component '{name}': the FMU has only a Model Exchange interface; "
                            "give it a solver (--solver NAME=cvode) or let the plan choose one")

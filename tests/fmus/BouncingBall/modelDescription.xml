@@ -58,5 +58,13 @@
       <Unknown index="3"/>
       <Unknown index="5"/>
     </Derivatives>
+    <InitialUnknowns>
+      <Unknown index="2"/>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+    </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

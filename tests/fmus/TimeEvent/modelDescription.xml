@@ -52,5 +52,11 @@
     <Derivatives>
       <Unknown index="4"/>
     </Derivatives>
+    <InitialUnknowns>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+    </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

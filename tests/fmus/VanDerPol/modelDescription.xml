@@ -40,5 +40,9 @@
       <Unknown index="3"/>
       <Unknown index="5"/>
     </Derivatives>
+    <InitialUnknowns>
+      <Unknown index="3"/>
+      <Unknown index="5"/>
+    </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
