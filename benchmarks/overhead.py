@@ -203,6 +203,7 @@ def rtcosim_loop(system: SystemStructure):
 ME_STEP = 0.01  # communication step = fmpy's output interval
 ME_TOL = 1e-6
 ME_CASES = (("VanDerPol", "cvode", "CVode"), ("BouncingBall", "cvode", "CVode"), ("VanDerPol", "euler", "Euler"))
+BALL_STOP = 2.0  # 4 impacts; the ball comes to rest (infinitely many impacts) at 2.56 s
 ME_EULER_STEP = 1e-3
 
 
@@ -244,13 +245,14 @@ def model_exchange_rows(fmus, stop: float, repeats: int):
     rows = []
     for name, method, fmpy_solver in ME_CASES:
         ex = _Extracted(fmus[name])
+        stop_here = min(stop, BALL_STOP) if name == "BouncingBall" else stop
         # alternate the two, so a burst of load on the machine hits both alike
         ours, ours_steps, theirs = [], [], []
         for _ in range(repeats):
-            whole, steps = rtcosim_me(fmus[name], method, stop)
+            whole, steps = rtcosim_me(fmus[name], method, stop_here)
             ours.append(whole)
             ours_steps.append(steps)
-            theirs.append(fmpy_me(ex.dir, fmpy_solver, stop))
+            theirs.append(fmpy_me(ex.dir, fmpy_solver, stop_here))
         rows.append((name, method, statistics.median(ours), statistics.median(ours_steps), statistics.median(theirs)))
     return rows
 
@@ -277,7 +279,7 @@ def main() -> None:
     me_stop = 2.0 if args.quick else 10.0
     me = model_exchange_rows(fmus, me_stop, 3 if args.quick else 5)
     print()
-    print(f"Model Exchange, {me_stop:g} s simulated, step {ME_STEP} s, rtol {ME_TOL:g} (euler: h {ME_EULER_STEP}), "
+    print(f"Model Exchange, {me_stop:g} s simulated (BouncingBall {min(me_stop, BALL_STOP):g} s), step {ME_STEP} s, rtol {ME_TOL:g} (euler: h {ME_EULER_STEP}), "
           "us per macro step")
     print(f"{'FMU':>13} {'solver':>7} {'rtcosim run':>12} {'rtcosim steps':>14} {'fmpy simulate':>14} "
           f"{'rtcosim/fmpy':>13}")
