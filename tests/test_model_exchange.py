@@ -58,15 +58,27 @@ def test_bouncing_ball_impacts_at_the_analytic_times(tmp_path, test_fmus, spec, 
     out = tmp_path / "ball.csv"
     proc = rtcosim("run", test_fmus["BouncingBall"], "--solver", f"BouncingBall={spec}", "--out", out)
     assert proc.returncode == 0, proc.stderr
-    rows = read_csv(out)
+    _check_ball(read_csv(out), tol)
+
+
+@pytest.mark.parametrize("spec,tol", BALL_SOLVERS[:3:2], ids=[s for s, _ in BALL_SOLVERS[:3:2]])
+def test_the_fmi3_bouncing_ball_impacts_at_the_analytic_times(tmp_path, test_fmus, spec, tol):
+    out = tmp_path / "ball3.csv"
+    proc = rtcosim("run", test_fmus["BouncingBall3"], "--solver", f"BouncingBall3={spec}", "--workers", "1",
+                   "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    _check_ball(read_csv(out), tol, "BouncingBall3")
+
+
+def _check_ball(rows, tol, name="BouncingBall"):
     assert float(rows[-1]["time"]) == pytest.approx(2.0)  # the DefaultExperiment, step 0.01
-    seen = _impacts_seen(rows)
+    seen = _impacts_seen(rows, name)
     expected = impact_times(4)  # t_5 = 2.05 s is after the stop time
     assert len(seen) == 4
     for k, (got, want) in enumerate(zip(seen, expected), 1):
         assert abs(got - want) <= tol(k), (k, got, want)
     # never through the floor by more than the solver's own error
-    assert min(float(r["BouncingBall.h"]) for r in rows) >= -1e-3
+    assert min(float(r[f"{name}.h"]) for r in rows) >= -1e-3
 
 
 def test_an_me_only_fmu_runs_with_cvode_by_default_in_every_worker_layout(tmp_path, test_fmus):
@@ -105,12 +117,13 @@ def _time_event_plan(fmu, spec, **params):
     return plan
 
 
-@pytest.mark.parametrize("spec", ["cvode", "rk4:h=0.01", "euler:h=0.1"])
-def test_a_time_event_inside_a_step_is_taken_at_its_time(test_fmus, spec):
+@pytest.mark.parametrize("fmu,spec", [("TimeEvent", "cvode"), ("TimeEvent", "rk4:h=0.01"), ("TimeEvent", "euler:h=0.1"),
+                                      ("TimeEvent3", "cvode"), ("TimeEvent3", "rk4:h=0.01")])
+def test_a_time_event_inside_a_step_is_taken_at_its_time(test_fmus, fmu, spec):
     # x' = 1 until t_switch = 0.35 (not a communication point), -1 after: x(0.4) = 0.35 - 0.05;
     # exact for every method (the derivative is constant between events). Had the switch
     # waited for the communication point, x(0.4) would be 0.4.
-    out = run_ticks(_time_event_plan(test_fmus["TimeEvent"], spec, t_switch=0.35))
+    out = run_ticks(_time_event_plan(test_fmus[fmu], spec, t_switch=0.35))
     t = np.arange(11) * 0.1
     want = np.where(t <= 0.35, t, 0.7 - t)
     assert out["te.x"] == pytest.approx(want, abs=1e-9)
@@ -118,21 +131,21 @@ def test_a_time_event_inside_a_step_is_taken_at_its_time(test_fmus, spec):
     assert list(out["te.step_events"]) == [0] * 11
 
 
-@pytest.mark.parametrize("spec", ["cvode", "rk4:h=0.01"])
-def test_a_step_event_asked_by_completed_integrator_step_is_handled(test_fmus, spec):
+@pytest.mark.parametrize("fmu,spec", [("TimeEvent", "cvode"), ("TimeEvent", "rk4:h=0.01"), ("TimeEvent3", "cvode")])
+def test_a_step_event_asked_by_completed_integrator_step_is_handled(test_fmus, fmu, spec):
     # the first completed integrator step at or after 0.21 asks for event mode; the event
     # iteration counts it once; the slope is unchanged, so x(t) = t throughout (t_switch far)
-    out = run_ticks(_time_event_plan(test_fmus["TimeEvent"], spec, t_switch=5.0, step_event_at=0.21))
+    out = run_ticks(_time_event_plan(test_fmus[fmu], spec, t_switch=5.0, step_event_at=0.21))
     # no step before 0.21 completes at or after it; the one ending by t = 0.3 does; once only
     assert list(out["te.step_events"]) == [0, 0, 0] + [1] * 8
     assert out["te.x"] == pytest.approx(np.arange(11) * 0.1, abs=1e-9)
 
 
-@pytest.mark.parametrize("spec", ["cvode", "rk4:h=0.01"])
-def test_terminate_simulation_at_a_time_event_ends_the_run_at_that_time(tmp_path, test_fmus, spec):
+@pytest.mark.parametrize("fmu,spec", [("TimeEvent", "cvode"), ("TimeEvent", "rk4:h=0.01"), ("TimeEvent3", "cvode")])
+def test_terminate_simulation_at_a_time_event_ends_the_run_at_that_time(tmp_path, test_fmus, fmu, spec):
     # the time event t_stop = 0.5 asks to terminate: the step from 0.4 completed to 0.5 is
     # kept (row 0.5: x = 0.7 - 0.5 = 0.2) and the run ends there, cleanly (exit code 0)
-    shutil.copy(test_fmus["TimeEvent"], tmp_path / "TimeEvent.fmu")
+    shutil.copy(test_fmus[fmu], tmp_path / "TimeEvent.fmu")
     out = tmp_path / "te.csv"
     proc = rtcosim("run", tmp_path / "TimeEvent.fmu", "--solver", f"TimeEvent={spec}", "--param", "t_stop=0.5",
                    "--out", out)
@@ -147,6 +160,7 @@ def test_terminate_simulation_at_a_time_event_ends_the_run_at_that_time(tmp_path
 
 _CONNS = {"Gain.fmu": [("u", "input"), ("y", "output")],
           "TimeEvent.fmu": [("u", "input"), ("x", "output")],
+          "TimeEvent3.fmu": [("u", "input"), ("x", "output")],
           "BouncingBall.fmu": [("h", "output")]}
 
 
@@ -182,12 +196,12 @@ def _write(folder, name, comps, connections, *, h=0.1, stop=1.0):
 @pytest.fixture
 def mixed(tmp_path, test_fmus):
     """src (Gain, CS: y = 2 * 0.75) -> te (TimeEvent, ME) -> dbl (Gain, CS: y = 2 * x)."""
-    for name in ("Gain", "TimeEvent"):
+    for name in ("Gain", "TimeEvent", "TimeEvent3"):
         shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
 
-    def make(name, te_rt=None, te_impl="ModelExchange"):
+    def make(name, te_rt=None, te_impl="ModelExchange", te_fmu="TimeEvent.fmu"):
         comps = [_component("src", "Gain.fmu", params={"u": 0.75, "k": 2.0}),
-                 _component("te", "TimeEvent.fmu", implementation=te_impl, rt=te_rt),
+                 _component("te", te_fmu, implementation=te_impl, rt=te_rt),
                  _component("dbl", "Gain.fmu", params={"k": 2.0})]
         return _write(tmp_path, name, comps, [("src", "y", "te", "u"), ("te", "x", "dbl", "u")])
     return make
@@ -210,6 +224,14 @@ def test_a_system_mixing_model_exchange_and_co_simulation(tmp_path, mixed, worke
     rt = {"solver": "rk4:h=0.02"} if workers == "1" else {"solver": "rk4:h=0.02", "worker": "2"}
     out = tmp_path / f"mixed{workers}.csv"
     proc = rtcosim("run", mixed(f"mixed{workers}", te_rt=rt), "--workers", workers, "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    _check_mixed(read_csv(out))
+
+
+def test_an_fmi3_model_exchange_component_between_fmi2_co_simulation_ones(tmp_path, mixed):
+    out = tmp_path / "mixed3.csv"
+    proc = rtcosim("run", mixed("mixed3", te_rt={"worker": "2"}, te_fmu="TimeEvent3.fmu"), "--workers", "2",
+                   "--out", out)
     assert proc.returncode == 0, proc.stderr
     _check_mixed(read_csv(out))
 

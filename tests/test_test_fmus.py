@@ -25,7 +25,8 @@ from fmpy.validation import validate_fmu
 
 FMI2_NAMES = ["Gain", "Integrator", "Counter", "Feedthrough", "Faulty", "FixedStep", "Loop", "TireParams", "Latch"]
 FMI3_NAMES = ["Gain3", "Integrator3", "Feedthrough3", "Faulty3", "FixedStep3", "TableParams3", "Latch3", "Substep3"]
-ME_NAMES = ["BouncingBall", "VanDerPol", "TimeEvent"]  # FMI 2.0 Model Exchange only (tests/test_model_exchange.py)
+ME_NAMES = ["BouncingBall", "VanDerPol", "TimeEvent", "BouncingBall3", "TimeEvent3"]  # Model Exchange only
+#   (FMI 2.0; the *3 ones FMI 3.0), run in tests/test_model_exchange.py
 ALL_NAMES = FMI2_NAMES + FMI3_NAMES
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
@@ -185,7 +186,7 @@ def test_every_test_fmu_is_built(test_fmus):
 def test_fmpy_validation_finds_no_problem(test_fmus, name):
     assert validate_fmu(str(test_fmus[name])) == []
     md = read_model_description(str(test_fmus[name]))
-    assert md.fmiVersion == ("2.0" if name in FMI2_NAMES + ME_NAMES else "3.0")
+    assert md.fmiVersion == ("3.0" if name in FMI3_NAMES or name.endswith("3") else "2.0")
     if name in ME_NAMES:  # Model Exchange only
         assert md.coSimulation is None and md.modelExchange.modelIdentifier == name
         return

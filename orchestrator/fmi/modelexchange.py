@@ -37,14 +37,17 @@ from __future__ import annotations
 
 import ctypes
 import math
-from ctypes import CFUNCTYPE, POINTER, Structure, byref, c_double, c_int, c_int32, c_size_t, c_void_p
+import os
+from ctypes import CFUNCTYPE, POINTER, Structure, byref, c_bool, c_char_p, c_double, c_int, c_int32, c_size_t, c_void_p
+from pathlib import Path
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from orchestrator.errors import ConfigError, FmuCallError, FmuLoadError
 from orchestrator.fmi.description import FmuDescription, read_description
-from orchestrator.fmi.slave import NativeHandle, StepResult, _fn, _Fmi2Slave, _log_by_env, drain_log, open_slave
+from orchestrator.fmi.slave import (NativeHandle, StepResult, _address, _fmilog, _fn, _Fmi2Slave, _Fmi3Slave,
+                                    _log_by_env, drain_log, open_slave)
 
 __all__ = ["SolverOptions", "parse_solver", "ModelExchangeSlave", "open_model_exchange", "open_component",
            "cvode_available",
@@ -128,15 +131,14 @@ def _close(a: float, b: float) -> bool:
     return math.isfinite(a) and math.isfinite(b) and abs(a - b) <= 1e-12 * max(1.0, abs(a), abs(b))
 
 
-class ModelExchangeSlave(_Fmi2Slave):
-    """An FMI 2.0 Model Exchange instance stepped as a co-simulation slave (module docstring)."""
+class ModelExchangeSlave:
+    """A Model Exchange instance stepped as a co-simulation slave (module docstring): the
+    solver loop, version-neutral; mixed into the FMI 2 / FMI 3 slave (_Me2Slave, _Me3Slave),
+    which give the function names (``_N``), the event-iteration and completed-step calls
+    and the doStep-shaped callbacks for the tick loop."""
 
-    _FMU_TYPE = 0  # fmi2ModelExchange
-    _OPTIONAL = ("fmi2GetBooleanStatus", "fmi2GetRealStatus", "fmi2DoStep")
     _interface_text = "Model Exchange"
-    _ME_FUNCTIONS = ("fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
-                     "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives",
-                     "fmi2GetEventIndicators", "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates")
+    _N: dict = {}
 
     def __init__(self, fmu_path: str, name: str, *, solver: SolverOptions, description: FmuDescription,
                  logging_on: bool = False, trace=None):
@@ -153,8 +155,16 @@ class ModelExchangeSlave(_Fmi2Slave):
 
     def _bind(self):
         super()._bind()
-        L, v, pd = self._lib, c_void_p, POINTER(c_double)
-        me = {
+        me = self._me_functions(self._lib)
+        missing = [k for k, f in me.items() if f is None]
+        if missing:
+            raise FmuLoadError(f"{self.fmu_path}: the binary lacks {', '.join(missing)}; it is not a complete "
+                               f"FMI {self.description.fmi_version} Model Exchange FMU")
+        self._f.update(me)
+
+    def _me_functions_2(self, L):
+        v, pd = c_void_p, POINTER(c_double)
+        return {
             "fmi2EnterEventMode": _fn(L, "fmi2EnterEventMode", c_int, v),
             "fmi2NewDiscreteStates": _fn(L, "fmi2NewDiscreteStates", c_int, v, POINTER(_EventInfo)),
             "fmi2EnterContinuousTimeMode": _fn(L, "fmi2EnterContinuousTimeMode", c_int, v),
@@ -167,11 +177,6 @@ class ModelExchangeSlave(_Fmi2Slave):
             "fmi2GetContinuousStates": _fn(L, "fmi2GetContinuousStates", c_int, v, pd, c_size_t),
             "fmi2GetNominalsOfContinuousStates": _fn(L, "fmi2GetNominalsOfContinuousStates", c_int, v, pd, c_size_t),
         }
-        missing = [k for k, f in me.items() if f is None]
-        if missing:
-            raise FmuLoadError(f"{self.fmu_path}: the binary lacks {', '.join(missing)}; it is not a complete "
-                               "FMI 2.0 Model Exchange FMU")
-        self._f.update(me)
 
     # -- FMI calls with the vectors of this instance --------------------------------------
     def _call(self, function: str, *args) -> int:
@@ -188,8 +193,8 @@ class ModelExchangeSlave(_Fmi2Slave):
         self._xbuf, self._dxbuf, self._zbuf = np.empty(self.nx), np.empty(self.nx), np.empty(self.nz)
         self._xptr, self._dxptr, self._zptr = (b.ctypes.data_as(pd) for b in (self._xbuf, self._dxbuf, self._zbuf))
         f = self._f
-        self._fn_time, self._fn_set_x, self._fn_der = (f["fmi2SetTime"], f["fmi2SetContinuousStates"],
-                                                        f["fmi2GetDerivatives"])
+        n = self._N
+        self._fn_time, self._fn_set_x, self._fn_der = f[n["time"]], f[n["set_x"]], f[n["der"]]
 
     def _set_state(self, t: float, x: np.ndarray) -> None:
         inst = self._instance
@@ -198,25 +203,25 @@ class ModelExchangeSlave(_Fmi2Slave):
         if self.nx:
             st = max(st, self._fn_set_x(inst, self._xptr, self.nx))
         if st > 1:
-            self._check("fmi2SetTime/fmi2SetContinuousStates", st)
+            self._check(f"{self._N['time']}/{self._N['set_x']}", st)
 
     def derivatives(self, t: float, x: np.ndarray) -> np.ndarray:
         """dx/dt at (t, x), a new array (the FMU's time and states are left at t, x)."""
         self._set_state(t, x)
         st = self._fn_der(self._instance, self._dxptr, self.nx)
         if st > 1:
-            self._check("fmi2GetDerivatives", st)
+            self._check(self._N["der"], st)
         return self._dxbuf.copy()
 
     def indicators(self) -> np.ndarray:
-        return self._vec("fmi2GetEventIndicators", self._zbuf, self._zptr).copy()
+        return self._vec(self._N["z"], self._zbuf, self._zptr).copy()
 
     def states(self) -> np.ndarray:
-        return self._vec("fmi2GetContinuousStates", self._xbuf, self._xptr).copy()
+        return self._vec(self._N["x"], self._xbuf, self._xptr).copy()
 
     # -- initialization and events -------------------------------------------------------
     def exit_initialization(self):
-        super().exit_initialization()  # FMI 2 ME: now in event mode
+        super().exit_initialization()  # FMI 2 and 3 ME: now in event mode
         self._bind_hot_path()
         t0 = self.time or 0.0
         self._t = t0
@@ -228,28 +233,29 @@ class ModelExchangeSlave(_Fmi2Slave):
     def _event_iteration(self, t: float) -> bool:
         """The FMU is in event mode at ``t``: iterate newDiscreteStates, then continuous-time
         mode. True when the continuous states or their nominals changed (restart the solver)."""
-        info = _EventInfo()
         changed = False
         for _ in range(_MAX_EVENT_ITERATIONS):
-            info.newDiscreteStatesNeeded = 1
-            self._call("fmi2NewDiscreteStates", byref(info))
-            changed |= bool(info.valuesOfContinuousStatesChanged or info.nominalsOfContinuousStatesChanged)
-            if info.terminateSimulation:
+            again, terminate, states_changed, next_time = self._update_discrete()
+            changed |= states_changed
+            if terminate:
                 self._ended_at = t
                 drain_log()
                 return changed
-            if not info.newDiscreteStatesNeeded:
+            if not again:
                 break
         else:
-            raise FmuCallError(self.name, "fmi2NewDiscreteStates", f"newDiscreteStatesNeeded after "
+            raise FmuCallError(self.name, self._N["update"], f"discrete states still to update after "
                                f"{_MAX_EVENT_ITERATIONS} event iterations (an event loop)", t, self.log)
-        self._next_event = info.nextEventTime if info.nextEventTimeDefined else math.inf
-        self._call("fmi2EnterContinuousTimeMode")
+        if next_time <= t and math.isfinite(next_time):
+            raise FmuCallError(self.name, self._N["update"], f"nextEventTime {next_time!r} is not after the "
+                               "current time", t, self.log)
+        self._next_event = next_time
+        self._call(self._N["cont"])
         drain_log()
         return changed
 
     def _handle_event(self, t: float) -> None:
-        self._call("fmi2EnterEventMode")
+        self._call(self._N["event"])
         self._event_iteration(t)
         if self._ended_at is None:
             self._restart(t)
@@ -277,7 +283,7 @@ class ModelExchangeSlave(_Fmi2Slave):
         t_end = t + h
         self._t = t
         if self.nz:  # an input set at t moved an indicator across zero: an event at t
-            self._call("fmi2SetTime", t)
+            self._call(self._N["time"], t)
             z = self.indicators()
             if np.any((z > 0) != (self._z > 0)):
                 self._handle_event(t)
@@ -292,12 +298,11 @@ class ModelExchangeSlave(_Fmi2Slave):
             self._t = self.time = reached
             event = state_event or _close(reached, self._next_event)
             if self.description.needs_completed_integrator_step:
-                enter, term = c_int(0), c_int(0)
-                self._call("fmi2CompletedIntegratorStep", 1, byref(enter), byref(term))
-                if term.value:
+                enter, term = self._completed_step()
+                if term:
                     self._ended_at = reached
                     break
-                event |= bool(enter.value)
+                event |= enter
             if event:
                 self._handle_event(reached)
             elif self.nz:
@@ -308,7 +313,45 @@ class ModelExchangeSlave(_Fmi2Slave):
         self.time = t_end
         return StepResult("ok")
 
-    # -- the tick loop's view: doStep-shaped callbacks around do_step --------------------
+    def _native_log(self, exc) -> None:
+        """Keep a failure inside a callback as a log line (the engine reports the doStep)."""
+        msgs = _log_by_env.setdefault(self._env, [])
+        msgs.append(f"[rtcosim {self.solver.method}] {str(exc).splitlines()[0] if str(exc) else exc!r}")
+
+    def close(self) -> None:
+        solver, self._solver = self._solver, None
+        if solver is not None:
+            solver.close()
+        super().close()
+
+
+class _Me2Slave(ModelExchangeSlave, _Fmi2Slave):
+    """FMI 2.0 Model Exchange."""
+
+    _FMU_TYPE = 0  # fmi2ModelExchange
+    _OPTIONAL = ("fmi2GetBooleanStatus", "fmi2GetRealStatus", "fmi2DoStep")
+    _N = {"time": "fmi2SetTime", "set_x": "fmi2SetContinuousStates", "der": "fmi2GetDerivatives",
+          "z": "fmi2GetEventIndicators", "x": "fmi2GetContinuousStates", "nom": "fmi2GetNominalsOfContinuousStates",
+          "event": "fmi2EnterEventMode", "cont": "fmi2EnterContinuousTimeMode", "update": "fmi2NewDiscreteStates",
+          "done": "fmi2CompletedIntegratorStep"}
+
+    def _me_functions(self, L):
+        return self._me_functions_2(L)
+
+    def _update_discrete(self):
+        info = _EventInfo()
+        info.newDiscreteStatesNeeded = 1
+        self._call("fmi2NewDiscreteStates", byref(info))
+        return (bool(info.newDiscreteStatesNeeded), bool(info.terminateSimulation),
+                bool(info.valuesOfContinuousStatesChanged or info.nominalsOfContinuousStatesChanged),
+                info.nextEventTime if info.nextEventTimeDefined else math.inf)
+
+    def _completed_step(self):
+        enter, term = c_int(0), c_int(0)
+        self._call("fmi2CompletedIntegratorStep", 1, byref(enter), byref(term))
+        return bool(enter.value), bool(term.value)
+
+    # -- the tick loop's view (FMI 2 adapter: discard + fmi2Terminated): doStep-shaped callbacks around do_step --------------------
     def native(self) -> NativeHandle:
         h = super().native()
 
@@ -316,8 +359,7 @@ class ModelExchangeSlave(_Fmi2Slave):
             try:
                 return 0 if self.do_step(t, step_size).status == "ok" else 2  # discard + terminated
             except Exception as exc:  # reported by the engine as fmi2DoStep failing, with this log line
-                msgs = _log_by_env.setdefault(self._env, [])
-                msgs.append(f"[rtcosim {self.solver.method}] {str(exc).splitlines()[0] if str(exc) else exc!r}")
+                self._native_log(exc)
                 return 3
 
         def bool_status(_inst, kind, value):
@@ -333,11 +375,77 @@ class ModelExchangeSlave(_Fmi2Slave):
         addr = [ctypes.cast(cb, c_void_p).value for cb in cbs]
         return replace(h, do_step=addr[0], bool_status=addr[1], real_status=addr[2])
 
-    def close(self) -> None:
-        solver, self._solver = self._solver, None
-        if solver is not None:
-            solver.close()
-        super().close()
+
+
+_STEP3_CB = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool), POINTER(c_bool),
+                      POINTER(c_double))
+
+
+class _Me3Slave(ModelExchangeSlave, _Fmi3Slave):
+    """FMI 3.0 Model Exchange."""
+
+    _OPTIONAL = ("fmi3InstantiateCoSimulation", "fmi3DoStep")
+    _N = {"time": "fmi3SetTime", "set_x": "fmi3SetContinuousStates", "der": "fmi3GetContinuousStateDerivatives",
+          "z": "fmi3GetEventIndicators", "x": "fmi3GetContinuousStates", "nom": "fmi3GetNominalsOfContinuousStates",
+          "event": "fmi3EnterEventMode", "cont": "fmi3EnterContinuousTimeMode", "update": "fmi3UpdateDiscreteStates",
+          "done": "fmi3CompletedIntegratorStep"}
+
+    def _me_functions(self, L):
+        v, pd, pb = c_void_p, POINTER(c_double), POINTER(c_bool)
+        f = {name: _fn(L, name, c_int, v, pd, c_size_t) for name in (
+            "fmi3SetContinuousStates", "fmi3GetContinuousStateDerivatives", "fmi3GetEventIndicators",
+            "fmi3GetContinuousStates", "fmi3GetNominalsOfContinuousStates")}
+        f.update({
+            "fmi3InstantiateModelExchange": _fn(L, "fmi3InstantiateModelExchange", v, c_char_p, c_char_p, c_char_p,
+                                                c_bool, c_bool, v, v),
+            "fmi3SetTime": _fn(L, "fmi3SetTime", c_int, v, c_double),
+            "fmi3EnterEventMode": _fn(L, "fmi3EnterEventMode", c_int, v),
+            "fmi3EnterContinuousTimeMode": _fn(L, "fmi3EnterContinuousTimeMode", c_int, v),
+            "fmi3UpdateDiscreteStates": _fn(L, "fmi3UpdateDiscreteStates", c_int, v, pb, pb, pb, pb, pb, pd),
+            "fmi3CompletedIntegratorStep": _fn(L, "fmi3CompletedIntegratorStep", c_int, v, c_bool, pb, pb),
+        })
+        return f
+
+    def _instantiate(self, logging_on):
+        ffi, log = _fmilog()
+        self._log_cb = c_void_p(_address(ffi, ffi.addressof(log, "rt_fmi3_log")))
+        res = str(Path(self._ext.dir, "resources").resolve()) + os.sep
+        self._instance = self._f["fmi3InstantiateModelExchange"](
+            self.name.encode(), self.description.guid.encode(), res.encode(), False, bool(logging_on),
+            c_void_p(self._env), self._log_cb)
+        drain_log()
+        if not self._instance:
+            raise FmuCallError(self.name, "fmi3InstantiateModelExchange", "NULL (instantiation failed)", None, self.log)
+
+    def _update_discrete(self):
+        again, term, nominals, values, defined, next_time = (c_bool(), c_bool(), c_bool(), c_bool(), c_bool(),
+                                                             c_double())
+        self._call("fmi3UpdateDiscreteStates", byref(again), byref(term), byref(nominals), byref(values),
+                   byref(defined), byref(next_time))
+        return again.value, term.value, nominals.value or values.value, next_time.value if defined.value else math.inf
+
+    def _completed_step(self):
+        enter, term = c_bool(), c_bool()
+        self._call("fmi3CompletedIntegratorStep", True, byref(enter), byref(term))
+        return enter.value, term.value
+
+    def native(self) -> NativeHandle:
+        h = super().native()
+
+        def step(_inst, t, step_size, _no_set_prior, event, terminate, early, last):
+            try:
+                r = self.do_step(t, step_size)
+            except Exception as exc:  # reported by the engine as fmi3DoStep failing, with this log line
+                self._native_log(exc)
+                return 3
+            event[0], early[0] = False, False
+            terminate[0] = r.status != "ok"
+            last[0] = r.last_time if r.last_time is not None else t + step_size
+            return 0
+
+        cb = _STEP3_CB(step)
+        self._callbacks_keep.append(cb)
+        return replace(h, do_step=ctypes.cast(cb, c_void_p).value)
 
 
 class _FixedStep:
@@ -440,15 +548,16 @@ class _CVode:
                     self._error.append(exc)
             return call
 
+        N = slave._N
         # fmpy hands the callbacks POINTER(c_double) vectors of its N_Vectors, passed on as they are
         self.solver = CVodeSolver(
             nx=s.nx, nz=s.nz,
-            get_x=guarded(lambda p, n: s._call("fmi2GetContinuousStates", p, n)),
-            set_x=guarded(lambda p, n: s._call("fmi2SetContinuousStates", p, n)),
-            get_dx=guarded(lambda p, n: s._call("fmi2GetDerivatives", p, n)),
-            get_z=guarded(lambda p, n: s._call("fmi2GetEventIndicators", p, n)),
-            get_nominals=guarded(lambda p, n: s._call("fmi2GetNominalsOfContinuousStates", p, n)),
-            set_time=guarded(lambda t: s._call("fmi2SetTime", t)),
+            get_x=guarded(lambda p, n: s._call(N["x"], p, n)),
+            set_x=guarded(lambda p, n: s._call(N["set_x"], p, n)),
+            get_dx=guarded(lambda p, n: s._call(N["der"], p, n)),
+            get_z=guarded(lambda p, n: s._call(N["z"], p, n)),
+            get_nominals=guarded(lambda p, n: s._call(N["nom"], p, n)),
+            set_time=guarded(lambda t: s._call(N["time"], t)),
             input=_NoInput(), startTime=t0, relativeTolerance=slave.solver.tolerance, maxNumSteps=100000)
         self._raise()
 
@@ -474,7 +583,7 @@ class _CVode:
         if _close(reached, t1):
             reached = t1
         # CVodeSolver.step has set the FMU's states; its time is set here (roots: a state event)
-        self.s._call("fmi2SetTime", reached)
+        self.s._call(self.s._N["time"], reached)
         return reached, bool(np.any(roots))
 
     def close(self) -> None:
@@ -487,10 +596,8 @@ def open_model_exchange(fmu_path: str, name: str, *, solver: SolverOptions, desc
     if not description.has_model_exchange:
         raise FmuLoadError(f"{fmu_path}: component '{name}' is to run as Model Exchange (solver "
                            f"{solver.method}), but the FMU has no <ModelExchange> interface; drop the solver option")
-    if description.fmi_version.startswith("3"):
-        raise FmuLoadError(f"{fmu_path}: component '{name}': FMI 3.0 Model Exchange is not supported yet; run its "
-                           "co-simulation interface or use an FMI 2.0 Model Exchange export")
-    return ModelExchangeSlave(fmu_path, name, solver=solver, description=description, logging_on=logging_on,
+    cls = _Me3Slave if description.fmi_version.startswith("3") else _Me2Slave
+    return cls(fmu_path, name, solver=solver, description=description, logging_on=logging_on,
                               trace=trace)
 
 

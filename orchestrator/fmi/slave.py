@@ -468,6 +468,8 @@ _FMI3_LOG = ctypes.CFUNCTYPE(None, c_void_p, c_int, c_char_p, c_char_p)
 
 class _Fmi3Slave(Slave):
     _fmi_prefix = "fmi3"
+    _OPTIONAL: tuple = ()  # functions the binary may lack (the Model Exchange slave: the co-simulation ones)
+    _interface_text = "co-simulation"
     _status_name = staticmethod(lambda s: _STATUS3[s] if 0 <= s < len(_STATUS3) else f"status {s}")
     _WIRE_FN = {WIRE_F64: "Float64", WIRE_F32: "Float32", WIRE_I8: "Int8", WIRE_U8: "UInt8", WIRE_I16: "Int16",
                 WIRE_U16: "UInt16", WIRE_I32: "Int32", WIRE_U32: "UInt32", WIRE_I64: "Int64", WIRE_U64: "UInt64",
@@ -497,7 +499,7 @@ class _Fmi3Slave(Slave):
             "fmi3DoStep": _fn(L, "fmi3DoStep", c_int, v, c_double, c_double, c_bool, POINTER(c_bool), POINTER(c_bool),
                               POINTER(c_bool), POINTER(c_double)),
         }
-        missing = [k for k, f in self._f.items() if f is None]
+        missing = [k for k, f in self._f.items() if f is None and k not in self._OPTIONAL]
         self._setters, self._getters = {}, {}
         for wire, suffix in self._WIRE_FN.items():
             ct = _WIRE_CTYPES[wire]
@@ -508,7 +510,7 @@ class _Fmi3Slave(Slave):
             self._setters[wire], self._getters[wire] = s, g
         if missing:
             raise FmuLoadError(f"{self.fmu_path}: the binary lacks {', '.join(missing)}; it is not a complete "
-                               "FMI 3.0 co-simulation FMU")
+                               f"FMI 3.0 {self._interface_text} FMU")
         self._shape_get_set()
 
     def _shape_get_set(self):

@@ -64,10 +64,6 @@ def choose_solver(comp: Component, d: FmuDescription, solvers: dict | None, wher
         problems.append(f"{title}: {what}, but the FMU has no Model Exchange interface; run it as co-simulation "
                         "(drop the solver / implementation)")
         return None
-    if d.fmi_version.startswith("3"):
-        problems.append(f"{title}: FMI 3.0 Model Exchange is not supported yet; use the FMU's co-simulation "
-                        "interface or an FMI 2.0 Model Exchange export")
-        return None
     try:
         solver = parse_solver(spec, origin) if spec is not None else SolverOptions()
     except ConfigError as exc:

@@ -15,10 +15,13 @@
  *   static int  me_step_event(MeInst *m)            completedIntegratorStep: ask for event mode?
  *
  * Only what the models need: no FMU state, no directional derivatives (those return
- * fmi2Error). Setting time-dependent values follows the FMI 2 state machine loosely:
+ * fmi2Error). With ME_FMI3 defined the same model builds as an FMI 3.0 Model Exchange FMU
+ * (tf_me3.h; Integer VRs are Int32 there). Setting time-dependent values follows the FMI 2 state machine loosely:
  * states only in continuous-time mode, inputs and tunable parameters at any time.
  */
-#ifndef TF_ME2_H
+#ifdef ME_FMI3
+#include "tf_me3.h" /* the same model hooks behind the FMI 3.0 Model Exchange functions */
+#elif !defined(TF_ME2_H)
 #define TF_ME2_H
 
 #include <math.h>

@@ -5,8 +5,10 @@
  * impact's time. Analytic impact times: t_1 = sqrt(2 h0 / g), t_k+1 = t_k + 2 e^k t_1.
  * VRs: time=0, h=1, der(h)=2, v=3, der(v)=4, g=5, e=6, h0=7, t_impact=8; impacts=9 (Integer). */
 #include <float.h>
+#ifndef ME_IDENTIFIER /* BouncingBall3 includes this file with its own identity */
 #define ME_IDENTIFIER "BouncingBall"
 #define ME_GUID "{6c7a1b62-2f0e-4c3a-9b8e-bb0a11ce0001}"
+#endif
 #define ME_NR 9
 #define ME_NI 1
 #define ME_NX 2

@@ -4,8 +4,10 @@
  * mode (a step event), which step_events counts. Model Exchange only.
  * VRs: time=0, u=1 input, x=2 state, der(x)=3, t_switch=4, t_stop=5, step_event_at=6;
  * Integers switched=7, step_events=8. */
+#ifndef ME_IDENTIFIER /* TimeEvent3 includes this file with its own identity */
 #define ME_IDENTIFIER "TimeEvent"
 #define ME_GUID "{6c7a1b62-2f0e-4c3a-9b8e-bb0a11ce0003}"
+#endif
 #define ME_NR 7
 #define ME_NI 2
 #define ME_NX 1
