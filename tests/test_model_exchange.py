@@ -299,3 +299,20 @@ def test_an_me_only_fmu_without_a_usable_solver_is_one_problem(test_fmus, monkey
     plan = build_plan(system([comp("ball", test_fmus["BouncingBall"])], h=0.01, stop=1.0),
                       solvers={"ball": "rk4"})
     assert plan.components[0].solver.method == "rk4"
+
+
+def test_the_fmi_trace_shows_the_solver_loop_and_the_time_event(tmp_path, test_fmus):
+    # TimeEvent, rk4 with one internal step per 0.1 s segment: the step from 0.3 stops at the
+    # time event 0.35 (SetTime(0.35), CompletedIntegratorStep, EnterEventMode, the event
+    # iteration, back to continuous time) and then goes on to 0.4
+    trace = tmp_path / "trace.txt"
+    proc = rtcosim("run", test_fmus["TimeEvent"], "--solver", "rk4:h=0.1", "--stop-time", "0.4", "--fmi-trace",
+                   "TimeEvent", "--fmi-trace-file", trace, "--no-rtdb", "--workers", "0")
+    assert proc.returncode == 0, proc.stderr
+    lines = [ln.split("(")[0].split("] ")[1] + ("(0.35)" if "time=0.35)" in ln else "")
+             for ln in trace.read_text().splitlines()]
+    at = lines.index("fmi2SetTime(0.35)")
+    after = [ln for ln in lines[at:] if not ln.startswith(("fmi2Get", "fmi2SetTime", "fmi2SetContinuous"))]
+    assert after[:4] == ["fmi2CompletedIntegratorStep", "fmi2EnterEventMode", "fmi2NewDiscreteStates",
+                         "fmi2EnterContinuousTimeMode"]
+    assert "fmi2DoStep" not in lines  # a Model Exchange FMU has no doStep

@@ -63,6 +63,30 @@ _SPECS = {
                    ("noSetFMUStatePriorToCurrentCommunicationPoint", "v"), ("eventHandlingNeeded", "o"),
                    ("terminateSimulation", "o"), ("earlyReturn", "o"), ("lastSuccessfulTime", "o")),
 }
+# Model Exchange (the solver loop of fmi/modelexchange.py)
+_SPECS.update({
+    "fmi2SetTime": (_I, ("time", "v")), "fmi3SetTime": (_I, ("time", "v")),
+    "fmi2EnterEventMode": (_I,), "fmi2EnterContinuousTimeMode": (_I,),
+    "fmi3EnterEventMode": (_I,), "fmi3EnterContinuousTimeMode": (_I,),
+    "fmi2NewDiscreteStates": (_I, ("fmi2eventInfo", "p")),
+    "fmi2CompletedIntegratorStep": (_I, ("noSetFMUStatePriorToCurrentPoint", "b"), ("enterEventMode", "o"),
+                                    ("terminateSimulation", "o")),
+    "fmi3CompletedIntegratorStep": (_I, ("noSetFMUStatePriorToCurrentPoint", "v"), ("enterEventMode", "o"),
+                                    ("terminateSimulation", "o")),
+    "fmi3UpdateDiscreteStates": (_I, ("discreteStatesNeedUpdate", "o"), ("terminateSimulation", "o"),
+                                 ("nominalsOfContinuousStatesChanged", "o"), ("valuesOfContinuousStatesChanged", "o"),
+                                 ("nextEventTimeDefined", "o"), ("nextEventTime", "o")),
+    "fmi3InstantiateModelExchange": (("instanceName", "v"), ("instantiationToken", "v"), ("resourcePath", "v"),
+                                     ("visible", "v"), ("loggingOn", "v"), ("instanceEnvironment", "p"),
+                                     ("logMessage", "p")),
+})
+for _v, _n in (("2", "nx"), ("3", "nContinuousStates")):
+    for _fn, _arg in (("SetContinuousStates", "x"), ("GetContinuousStates", "x"),
+                      ("GetNominalsOfContinuousStates", "x_nominal"),
+                      ("GetDerivatives" if _v == "2" else "GetContinuousStateDerivatives", "derivatives")):
+        _SPECS[f"fmi{_v}{_fn}"] = (_I, (_arg, f"[{_n}]"), (_n, "v"))
+    _ni = "ni" if _v == "2" else "nEventIndicators"
+    _SPECS[f"fmi{_v}GetEventIndicators"] = (_I, ("eventIndicators", f"[{_ni}]"), (_ni, "v"))
 
 
 def _spec(function: str):
