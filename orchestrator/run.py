@@ -61,6 +61,7 @@ class RunOptions:
     # how components are spread over workers: 'auto' (the previous run's step costs, else by
     # rate), 'rate', or 'measure' (step every FMU in a throw-away process first: asked for only)
     balance: str = "auto"
+    solvers: dict = field(default_factory=dict)  # Model Exchange solver per component ('*': all): 'cvode', 'rk4:h=1e-4'
 
 
 class Observer:
@@ -189,12 +190,12 @@ def check_run_outputs(plan: SystemPlan, outputs: dict, *, inputs: dict | None = 
 
 
 def load_plan(path: str, *, stop_time=None, step=None, start_time=None, params=None,
-              require_stop: bool = True, allow_external: bool = False) -> SystemPlan:
+              require_stop: bool = True, allow_external: bool = False, solvers=None) -> SystemPlan:
     from orchestrator.ssp import load_system
 
     system = load_system(path, allow_external=allow_external)
     return build_plan(system, step=step, stop_time=stop_time, start_time=start_time, params=params,
-                      require_stop=require_stop)
+                      require_stop=require_stop, solvers=solvers)
 
 
 
@@ -361,5 +362,5 @@ def _stats(plan, rows) -> dict:
 
 def run_system(path: str, options: RunOptions = RunOptions()) -> RunResult:
     plan = load_plan(path, stop_time=options.stop_time, step=options.step, start_time=options.start_time,
-                     params=options.params)
+                     params=options.params, solvers=options.solvers)
     return run_plan(plan, options)

@@ -69,6 +69,7 @@ class ComponentPlan:
     transfers: tuple[Transfer, ...]  # into this component's inputs, before its step
     post_transfers: tuple[Transfer, ...] = ()  # into root outputs, after its commit
     parameter_origins: tuple[str, ...] = ()  # where each of ``parameters`` comes from (file:line, --param)
+    solver: object = None  # fmi.modelexchange.SolverOptions: run its Model Exchange interface; None: co-simulation
 
 
 @dataclass(frozen=True)
