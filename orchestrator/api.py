@@ -21,6 +21,8 @@ What it offers:
   links followed to a regular file): ``write_atomic``, ``AtomicOutput``, ``check_target``,
   ``check_distinct``, ``OutputError``; inputs that must be regular files: ``check_input_file``,
   ``read_input_bytes``; a run's outputs checked before it starts: ``check_run_outputs``;
+* FMUs on another machine: ``serve_worker`` (``rtcosim worker``; the coordinator's side
+  is ``RunOptions.remote`` and the SSP annotation's host);
 * the error tree (``RtcosimError`` and its subclasses).
 
 The errors are imported at once; everything else on first use, so that importing this
@@ -39,6 +41,7 @@ if TYPE_CHECKING:  # the names below, for type checkers and readers; loaded lazi
     from orchestrator.dataaccess.checks import check_document
     from orchestrator.dataaccess.units import quantity, table_si
     from orchestrator.engine.inputs import read_input_csv
+    from orchestrator.engine.remote import serve_worker
     from orchestrator.engine.scenario import Expectation, Scenario, load_scenario
     from orchestrator.fmi.description import read_description
     from orchestrator.fmi.trace import check_trace_names
@@ -70,6 +73,7 @@ _LAZY = {
     "OutputError": "outputs", "check_target": "outputs", "write_atomic": "outputs", "AtomicOutput": "outputs",
     "check_distinct": "outputs", "check_input_file": "outputs", "read_input_bytes": "outputs",
     "check_run_outputs": "run",
+    "serve_worker": "remote",
 }
 
 __all__ = _ERRORS + list(_LAZY) + ["write_json_schema", "evaluate_expectation", "expectation_passes"]
@@ -102,6 +106,8 @@ def _module(key: str):
         from orchestrator.dataaccess import units as m
     elif key == "outputs":
         from orchestrator import outputs as m
+    elif key == "remote":
+        from orchestrator.engine import remote as m
     else:  # pragma: no cover - _LAZY names only the keys above
         raise KeyError(key)
     return m

@@ -58,6 +58,8 @@ class RunOptions:
     profiles: tuple = ()  # input profiles (scenario, replay): (signal name, positions in ticks, values, hold[, force])
     fmi_trace: tuple[str, ...] = ()  # components whose FMI calls are traced ('*': all)
     fmi_trace_file: str | None = None  # where the trace goes (None: stderr)
+    remote: tuple[tuple[str, str], ...] = ()  # (component, host): a remote worker steps it (wins over the SSP's host)
+    remote_zenoh_config: str | None = None  # zenoh json5 file for the links to remote workers (default: rtcosim's)
 
 
 class Observer:
@@ -220,6 +222,8 @@ def run_plan(plan: SystemPlan, options: RunOptions = RunOptions(), *, on_chunk=N
     errors: list[BaseException] = []
     result = None
     prepare_trace(options.fmi_trace, options.fmi_trace_file, plan.components)
+    if not options.workers and (options.remote or any(c.host for c in plan.components)):
+        raise ConfigError(f"{plan.system.file}: components on remote workers need worker processes; drop --workers 0")
     try:
         if _is_main_thread():
             old_term = signal.signal(signal.SIGTERM, _on_sigterm)

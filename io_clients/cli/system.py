@@ -35,6 +35,16 @@ def _cpus(text: str | None) -> tuple[int, ...]:
     return cpus
 
 
+def _remote(items) -> tuple[tuple[str, str], ...]:
+    out = []
+    for item in items or ():
+        name, eq, host = item.partition("=")
+        if not eq or not name.strip() or not host.strip():
+            raise ConfigError(f"--remote {item!r}: give COMP=HOST, e.g. engine=10.0.0.2 or engine=tcp/10.0.0.2:7447")
+        out.append((name.strip(), host.strip()))
+    return tuple(out)
+
+
 def _check_numbers(args) -> None:
     """Option values that argparse's types let through: nan, inf, zero, negative, out of range."""
     import math
@@ -131,7 +141,8 @@ def _cmd_run(args) -> int:
                          signals=tuple(args.signals or ()), every=args.every, realtime=args.realtime, rtf=args.rtf,
                          on_overrun=args.on_overrun, rtdb=not args.no_rtdb, name=args.name, workers=args.workers,
                          cpus=_cpus(args.cpus), watchdog=args.watchdog, rt_priority=args.rt_priority,
-                         fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file)
+                         fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file,
+                         remote=_remote(args.remote), remote_zenoh_config=args.remote_zenoh_config)
     plan = load_plan(args.system, stop_time=args.stop_time, step=args.step, params=options.params)
     if args.input:
         from dataclasses import replace
@@ -327,6 +338,11 @@ def register(sub) -> None:
                         "to; says so when it is refused)")
     p.add_argument("--watchdog", type=float, default=10.0, metavar="S",
                    help="with --workers: an FMU step longer than S seconds counts as hung (default 10)")
+    p.add_argument("--remote", action="append", metavar="COMP=HOST",
+                   help="step component COMP on the remote worker at HOST (`rtcosim worker --listen` there; a zenoh "
+                        "locator, or HOST[:PORT] for tcp, port 7447); repeatable, wins over the SSP annotation")
+    p.add_argument("--remote-zenoh-config", metavar="FILE.json5",
+                   help="zenoh configuration for the links to remote workers (TLS, mTLS; default: peer, no scouting)")
     p.add_argument("--fmi-trace", action="append", metavar="COMP",
                    help="trace every FMI call of component COMP (arguments, values, status); repeatable, '*' for all")
     p.add_argument("--fmi-trace-file", metavar="PATH", help="write the --fmi-trace to PATH (default: stderr)")

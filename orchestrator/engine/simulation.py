@@ -81,8 +81,12 @@ class Engine:
     def __init__(self, plan: SystemPlan, *, f64: np.ndarray | None = None, i64: np.ndarray | None = None,
                  forced_f64: np.ndarray | None = None, forced_i64: np.ndarray | None = None,
                  stats: np.ndarray | None = None, on_event=None, logging_on: bool = False,
-                 local: set[int] | None = None, group=None, profiles=(), fmi_trace=(), fmi_trace_file=None):
+                 local: set[int] | None = None, group=None, profiles=(), fmi_trace=(), fmi_trace_file=None,
+                 slave_factory=None):
         self.plan = plan
+        # slave_factory(index, comp) -> a Slave-like proxy for this process's component, or None
+        # for the FMU itself (remote workers: engine/remote.py)
+        self._slave_factory = slave_factory
         self._fmi_trace = FmiTraceConfig(fmi_trace, fmi_trace_file)  # components whose FMI calls are traced
         self._profiles = list(profiles)  # (signal name, positions in ticks, values, hold[, force])
         # which components this process instantiates and steps (all, unless a worker)
@@ -214,6 +218,10 @@ class Engine:
                 self._put_store(s, s.start)
         try:
             for idx, comp in enumerate(plan.components):
+                proxy = self._slave_factory(idx, comp) if self._slave_factory and idx in self.local else None
+                if proxy is not None:
+                    self._slaves.append(proxy)
+                    continue
                 self._slaves.append(open_slave(comp.fmu, comp.name, description=comp.description,
                                                logging_on=self._logging_on, trace=self._fmi_trace.tracer(comp.name))
                                     if idx in self.local else None)

@@ -251,8 +251,10 @@ def _die_with_parent() -> None:
         pass
 
 
-def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barrier, cpus, write_fd) -> int:
-    """Body of worker ``me`` (in the forked child). Returns the exit code."""
+def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barrier, cpus, write_fd,
+                 proxies=None) -> int:
+    """Body of worker ``me`` (in the forked child); ``proxies``: worker index -> remote host
+    for the workers that stand in for a remote worker. Returns the exit code."""
     from rtdb import layout as L
     from orchestrator.engine import realtime as rt
 
@@ -274,9 +276,15 @@ def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barri
             kind = L.KIND_CODES[ev.kind]
             db.log_event(ev.tick, kind, db.signal(ev.name) if ev.name else None, ev.value)
 
+        factory = None
+        if proxies and me in proxies:  # this worker stands in for a remote host (engine/remote.py)
+            from orchestrator.engine.remote import RemoteFactory
+
+            factory = RemoteFactory(plan, proxies[me], [plan.components[i].name for i in sorted(local)],
+                                    timeout=options.watchdog / 2, config_file=options.remote_zenoh_config).open
         engine = Engine(plan, f64=db.work_f64, i64=db.work_i64, forced_f64=db.forced_f64, forced_i64=db.forced_i64,
                         stats=db.stats_rows, on_event=log, local=local, group=group, profiles=options.profiles,
-                        fmi_trace=options.fmi_trace, fmi_trace_file=options.fmi_trace_file)
+                        fmi_trace=options.fmi_trace, fmi_trace_file=options.fmi_trace_file, slave_factory=factory)
         engine.initialize()
         engine.loop.set_sync(block.addr, me, len(set(workers)) if workers else 1, int(options.spin_us * 1000))
         if me == 0:
@@ -306,7 +314,8 @@ def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barri
                 name = {TL.ST_DISCARD: "Discard", TL.ST_ERROR: "Error",
                         TL.ST_FATAL: "Fatal"}.get(status, f" status {status}")
                 err = FmuCallError(comp.name, fn, ("fmi3" if v3 else "fmi2") + name, plan.tick_time(tick), slave.log)
-                report = {"kind": "error", "worker": me, "message": str(err), "exit_code": err.exit_code}
+                report = {"kind": "error", "worker": me, "message": getattr(slave, "failure", None) or str(err),
+                          "exit_code": err.exit_code}
                 code = err.exit_code
                 block.stop()
             elif reached < 0 and int(slot["state"]) == TL.WORKER_TERMINATED:
@@ -365,7 +374,14 @@ def _distribute(plan, options, db, observers, started, n_workers, mp):
         if problem:
             notes.append(f"step costs not measured ({problem}); workers balanced by rate")
     workers = assign_workers(plan, n_workers, costs)
+    from orchestrator.engine.remote import place_remote, remote_hosts
+
+    hosts = remote_hosts(plan, options.remote)
+    workers, proxies = place_remote(plan, workers, hosts)
     n_workers = max(workers) + 1 if workers else 1
+    if n_workers > MAX_WORKERS:
+        raise ConfigError(f"{plan.system.file}: {n_workers} worker processes (with one per remote host); at most "
+                          f"{MAX_WORKERS}")
     cpus = list(options.cpus) if options.cpus else sorted(os.sched_getaffinity(0))
     if options.spin_us is None:
         # measured (benchmarks/rtdb.py): on cores of their own, a 20 us spin hands a tick over
@@ -381,16 +397,18 @@ def _distribute(plan, options, db, observers, started, n_workers, mp):
         block.sync["hist_consumed"] = 0  # lossless: the coordinator waits for us
     barrier = mp.get_context("fork").Barrier(n_workers)
     end, wall, more, feeder, strings = _fork_and_supervise(plan, options, db, observers, started, workers, n_workers,
-                                                           cpus, block, barrier)
+                                                           cpus, block, barrier, proxies)
     notes += more
     if n_workers > 1:
-        layout = ", ".join(f"{c.name}->{w + 1}" for c, w in zip(plan.components, workers))
+        layout = ", ".join(f"{c.name}->{w + 1}" + (f" ({hosts[c.name]})" if c.name in hosts else "")
+                           for c, w in zip(plan.components, workers))
         how = "measured step cost" if costs else "rate"
         notes.append(f"workers: {layout} (balanced by {how} where the SSP annotation gives no worker)")
     return end, wall, notes, feeder, strings
 
 
-def _fork_and_supervise(plan, options, db, observers, started, workers, n_workers, cpus, block, barrier):
+def _fork_and_supervise(plan, options, db, observers, started, workers, n_workers, cpus, block, barrier,
+                        proxies=None):
     from orchestrator.engine.coordinator import Feeder
 
     children: list[_Child] = []
@@ -403,7 +421,7 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
             os.close(r)
             code = 1
             try:
-                code = _worker_main(w, plan, options, db, block, workers, barrier, cpus, wfd)
+                code = _worker_main(w, plan, options, db, block, workers, barrier, cpus, wfd, proxies)
             finally:
                 os._exit(code)
         os.close(wfd)

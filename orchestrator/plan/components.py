@@ -182,4 +182,4 @@ def plan_component(comp: Component, d: FmuDescription, h: float, vars_: dict[str
     parameters = _parameters(comp, d, vars_, units, sources, where, problems)
     return ComponentPlan(comp.name, comp.source, d, k, comp.worker, _io(comp.name, d, table, "input"),
                          _io(comp.name, d, table, "output"), parameters, tuple(transfers[comp.name]),
-                         tuple(post[comp.name]))
+                         tuple(post[comp.name]), getattr(comp, "host", None))

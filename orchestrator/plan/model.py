@@ -65,6 +65,7 @@ class ComponentPlan:
     #   FMI 3 array (var.is_array) is a tuple of all its elements, row-major (Slave.set_array)
     transfers: tuple[Transfer, ...]  # into this component's inputs, before its step
     post_transfers: tuple[Transfer, ...] = ()  # into root outputs, after its commit
+    host: str | None = None  # a remote worker steps it (zenoh locator, engine/remote.py)
 
 
 @dataclass(frozen=True)

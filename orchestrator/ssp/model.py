@@ -119,6 +119,7 @@ class Component:
     rate: int | None = None  # rate multiple of the base step (project annotation)
     step_size: float | None = None  # OSP per-component stepSize, seconds
     worker: int | None = None  # worker process index (project annotation)
+    host: str | None = None  # remote worker that steps it: a zenoh locator (project annotation)
     where: str = ""
 
 

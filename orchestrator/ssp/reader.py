@@ -115,7 +115,7 @@ def _load_ssd(files: SourceFiles, doc: XmlDoc) -> SystemStructure:
     components = tuple(Component(
         name=n.path, source=n.source or "", connectors=tuple(c.model() for c in n.connectors.values()),
         parameters=tuple(bound.comp_params.get(n.path, ())), data_bindings=tuple(bound.comp_data.get(n.path, ())),
-        rate=n.rate, step_size=n.step_size, worker=n.worker, where=n.where) for n in tree.components)
+        rate=n.rate, step_size=n.step_size, worker=n.worker, host=n.host, where=n.where) for n in tree.components)
     version = doc.version.split("-")[0]
     if version.count(".") == 0:
         version += ".0"

@@ -311,10 +311,17 @@ class SsdReader:
                 for x in self._rt_children(doc, ann, ("Component",), "on a component"):
                     node.rate = self._rt_int(doc, x, "rate", MIN_RATE, node.rate)
                     node.worker = self._rt_int(doc, x, "worker", MIN_WORKER, node.worker)
+                    host = x.get("host")
+                    if host is not None:
+                        if host.strip():
+                            node.host = host.strip()
+                        else:
+                            self.problems.add(doc.at(x), "rt:Component@host", "is empty",
+                                              "give the remote worker's zenoh locator, e.g. tcp/10.0.0.2:7447")
                     for a in x.attrib:
-                        if a not in ("rate", "worker"):
+                        if a not in ("rate", "worker", "host"):
                             self.problems.add(doc.at(x), f"rt:Component@{a}", "is not a known attribute",
-                                              "use rate=\"N\" and/or worker=\"N\"")
+                                              "use rate=\"N\", worker=\"N\" and/or host=\"LOCATOR\"")
             elif atype in OSP_ANNOTATION_TYPES:
                 step = read_step_size_hint(doc, ann, self.problems)
                 if step is not None:

@@ -52,6 +52,7 @@ class Node:
     source_display: str = ""
     rate: int | None = None
     worker: int | None = None
+    host: str | None = None  # remote worker's zenoh locator (project annotation)
     step_size: float | None = None
     children: dict[str, Node] = field(default_factory=dict)
     connections: list[tuple[etree._Element, XmlDoc]] = field(default_factory=list)

@@ -1,0 +1,247 @@
+"""FMU workers on another machine: `rtcosim worker` hosts components over zenoh.
+
+Real processes, real zenoh sessions over TCP, real FMUs; the second host is a Linux
+network namespace joined by a veth pair this test creates (skipped where namespaces
+cannot be made), and the loopback variant always runs.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+from tests.test_cli import CONNECTORS, component, read_csv, rtcosim, run_name, write_ssd
+
+CONNECTORS.setdefault("Integrator3.fmu", CONNECTORS["Integrator.fmu"])  # same connectors, FMI 3
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _hosted(text: str, host: str) -> str:
+    """A component line with the project's host annotation."""
+    return text.replace("</ssd:Component>", '<ssd:Annotations><ssc:Annotation type="org.rtcosim"><rt:Component '
+                        f'xmlns:rt="urn:rtcosim:ssp:1" host="{host}"/></ssc:Annotation></ssd:Annotations>'
+                        "</ssd:Component>")
+
+
+@pytest.fixture
+def loop_system(tmp_path, test_fmus):
+    """A multi-rate feedback loop: i1 (k=3, x0=1) -> g (k=2, gain -0.5) -> back into i1,
+    g -> i2 (k=1) and i3 (FMI 3, k=1), plus a counter (Integer outputs)."""
+    for name in ("Counter", "Integrator", "Integrator3", "Gain"):
+        shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
+
+    def make(name, hosts=None, stop=0.6, h=0.01):
+        hosts = hosts or {}
+        spec = [("i1", "Integrator.fmu", 3, {"x0": 1.0}), ("g", "Gain.fmu", 2, {"k": -0.5}),
+                ("i2", "Integrator.fmu", None, None), ("i3", "Integrator3.fmu", None, None),
+                ("cnt", "Counter.fmu", None, {"slope": 2.0})]
+        comps = []
+        for n, src, rate, params in spec:
+            text = component(n, src, rate=rate, params=params)
+            comps.append(_hosted(text, hosts[n]) if n in hosts and not rate else text)
+            if n in hosts and rate:  # one rt:Component with both attributes
+                comps[-1] = text.replace(f'rate="{rate}"/>', f'rate="{rate}" host="{hosts[n]}"/>')
+        return write_ssd(tmp_path, name, comps, [("i1", "x", "g", "u"), ("g", "y", "i1", "u"), ("g", "y", "i2", "u"),
+                                                 ("g", "y", "i3", "u")], h=h, stop=stop)
+    return make
+
+
+class Worker:
+    """`rtcosim worker` in a child process (optionally inside a network namespace)."""
+
+    def __init__(self, listen: str, fmus: Path, *, netns: str | None = None):
+        cmd = [sys.executable, "-m", "io_clients.cli", "worker", "--listen", listen, "--fmus", str(fmus)]
+        if netns:
+            cmd = ["ip", "netns", "exec", netns] + cmd
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                     start_new_session=True)
+        line = self.proc.stdout.readline()
+        assert "listening on" in line, (line, self.proc.stderr.read() if self.proc.poll() is not None else "")
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        self.proc.wait(timeout=10)
+
+    def stop(self) -> str:
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGTERM)
+        try:
+            _out, err = self.proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            err = ""
+        return err
+
+
+@pytest.fixture
+def loopback_worker(tmp_path):
+    workers = []
+
+    def start(fmus=tmp_path):
+        port = _free_port()
+        w = Worker(f"tcp/127.0.0.1:{port}", fmus)
+        w.host = f"tcp/127.0.0.1:{port}"
+        workers.append(w)
+        return w
+    yield start
+    for w in workers:
+        w.stop()
+
+
+def _ip(*args, check=True):
+    return subprocess.run(["ip", *args], capture_output=True, text=True, check=check)
+
+
+@pytest.fixture
+def netns_host():
+    """A second host: network namespace + veth pair, unique names, removed afterwards.
+    Yields (namespace, its address); skips where namespaces cannot be made."""
+    if shutil.which("ip") is None:
+        pytest.skip("no `ip` command (iproute2)")
+    tag = uuid.uuid4().hex[:6]
+    ns, here, there = f"rtc{tag}", f"rtc{tag}a", f"rtc{tag}b"
+    octet = int(tag[:2], 16) % 250 + 2
+    net = f"10.{200 + int(tag[2], 16) % 50}.{octet}"
+    made = _ip("netns", "add", ns, check=False)
+    if made.returncode != 0:
+        pytest.skip(f"network namespaces not allowed here ({made.stderr.strip()})")
+    try:
+        for cmd in (["link", "add", here, "type", "veth", "peer", "name", there],
+                    ["link", "set", there, "netns", ns],
+                    ["addr", "add", f"{net}.1/24", "dev", here], ["link", "set", here, "up"],
+                    ["netns", "exec", ns, "ip", "addr", "add", f"{net}.2/24", "dev", there],
+                    ["netns", "exec", ns, "ip", "link", "set", there, "up"],
+                    ["netns", "exec", ns, "ip", "link", "set", "lo", "up"]):
+            res = _ip(*cmd, check=False)
+            if res.returncode != 0:
+                pytest.skip(f"cannot set up the veth pair (ip {' '.join(cmd)}: {res.stderr.strip()})")
+        yield ns, f"{net}.2", there
+    finally:
+        _ip("link", "del", here, check=False)
+        _ip("netns", "del", ns, check=False)
+
+
+def _run_remote(ssd, out, *extra):
+    return rtcosim("run", ssd, "--out", out, "--watchdog", "4", *extra)
+
+
+def test_remote_components_over_loopback_give_bit_identical_results(loop_system, loopback_worker, tmp_path):
+    ref = tmp_path / "local.csv"
+    proc = rtcosim("run", loop_system("local"), "--out", ref)
+    assert proc.returncode == 0, proc.stderr
+    rows = read_csv(ref)
+    assert len(rows) == 61
+    # the loop decays: x' = -0.5 x, sampled (i1 every 3 ticks, g every 2), so i1.x falls from 1 towards 0
+    assert float(rows[0]["i1.x"]) == 1.0 and 0.5 < float(rows[-1]["i1.x"]) < 0.9
+    w = loopback_worker()
+    # g and i1 (the loop, two rates) on the worker by the SSP annotation, i3 (FMI 3) by --remote
+    out = tmp_path / "remote.csv"
+    proc = _run_remote(loop_system("remote", {"g": w.host, "i1": w.host}), out, "--remote", f"i3={w.host}")
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes() == ref.read_bytes()
+    # also with two local workers beside the remote one
+    out2 = tmp_path / "remote2.csv"
+    proc = _run_remote(loop_system("remote2"), out2, "--workers", "2", "--remote", f"g={w.host}",
+                       "--remote", f"i2={w.host}")
+    assert proc.returncode == 0, proc.stderr
+    assert out2.read_bytes() == ref.read_bytes()
+
+
+def test_a_worker_refuses_an_fmu_whose_hash_differs(loop_system, loopback_worker, tmp_path, test_fmus):
+    other = tmp_path / "other"
+    other.mkdir()
+    shutil.copy(test_fmus["Integrator"], other / "Gain.fmu")  # same name, other bytes
+    w = loopback_worker(other)
+    out = tmp_path / "r.csv"
+    proc = _run_remote(loop_system("hash"), out, "--remote", f"g={w.host}")
+    assert proc.returncode != 0
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1, proc.stderr
+    assert "refused" in err[0] and "Gain.fmu" in err[0] and "sha256" in err[0] and w.host in err[0]
+    missing = _run_remote(loop_system("hash2"), out, "--remote", f"i1={w.host}")  # no Integrator.fmu there
+    assert missing.returncode != 0 and "no FMU 'Integrator.fmu'" in missing.stderr
+
+
+def test_bad_remote_options_are_one_line_errors(loop_system, tmp_path):
+    ssd = loop_system("bad")
+    for args, words in ((["--remote", "nosuch=127.0.0.1"], "no component 'nosuch'"),
+                        (["--remote", "g"], "give COMP=HOST"),
+                        (["--remote", "g=127.0.0.1", "--workers", "0"], "need worker processes")):
+        proc = rtcosim("run", ssd, *args)
+        assert proc.returncode != 0
+        assert len(proc.stderr.strip().splitlines()) == 1 and words in proc.stderr, (args, proc.stderr)
+    port = _free_port()  # nobody listens there
+    proc = rtcosim("run", ssd, "--remote", f"g=tcp/127.0.0.1:{port}")
+    assert proc.returncode != 0 and "not reached" in proc.stderr and f"127.0.0.1:{port}" in proc.stderr
+
+
+def _assert_clean_loss(proc, out, host, comps):
+    assert proc.returncode != 0
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1, proc.stderr
+    assert host in err[0] and "lost" in err[0] and all(c in err[0] for c in comps), err[0]
+    rows = read_csv(out)
+    assert rows, "the CSV lost its rows"
+    ticks = [round(float(r["time"]) / 0.01) for r in rows]
+    assert ticks == list(range(len(ticks)))  # every tick up to the last complete one, no gap
+    assert 0 < len(ticks) < 2001
+
+
+def _start_realtime(ssd, out, *extra):
+    return subprocess.Popen([sys.executable, "-m", "io_clients.cli", "run", str(ssd), "--out", str(out), "--realtime",
+                             "--watchdog", "4", "--name", run_name(), *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_killing_the_remote_worker_stops_the_run_cleanly(loop_system, loopback_worker, tmp_path):
+    w = loopback_worker()
+    out = tmp_path / "k.csv"
+    run = _start_realtime(loop_system("kill", stop=20.0), out, "--remote", f"g={w.host}", "--remote", f"i1={w.host}")
+    time.sleep(3.0)
+    assert run.poll() is None, run.communicate()
+    w.kill()
+    _o, err = run.communicate(timeout=30)
+    run.stderr = err
+    run.returncode = run.returncode
+    _assert_clean_loss(run, out, w.host, ["g", "i1"])
+
+
+def test_a_remote_worker_in_a_network_namespace(loop_system, netns_host, tmp_path):
+    ns, addr, dev = netns_host
+    ref = tmp_path / "local.csv"
+    assert rtcosim("run", loop_system("nlocal"), "--out", ref).returncode == 0
+    host = f"tcp/{addr}:7447"
+    w = Worker(host, tmp_path, netns=ns)
+    try:
+        out = tmp_path / "ns.csv"
+        proc = _run_remote(loop_system("ns"), out, "--remote", f"g={host}", "--remote", f"i3={addr}")
+        assert proc.returncode == 0, proc.stderr
+        assert out.read_bytes() == ref.read_bytes()
+        # the network cut: the link goes down in the namespace while a real-time run is on
+        out = tmp_path / "cut.csv"
+        run = _start_realtime(loop_system("cut", stop=20.0), out, "--remote", f"g={host}", "--remote",
+                              f"i1={host}")
+        time.sleep(3.0)
+        assert run.poll() is None, run.communicate()
+        _ip("netns", "exec", ns, "ip", "link", "set", dev, "down")
+        t0 = time.monotonic()
+        _o, err = run.communicate(timeout=60)
+        assert time.monotonic() - t0 < 4 + 8  # within the watchdog (plus the run's own clean-up)
+        run.stderr = err
+        _assert_clean_loss(run, out, host, ["g", "i1"])
+    finally:
+        w.kill()
