@@ -71,6 +71,14 @@ class Worker:
         line = self.proc.stdout.readline()
         assert "listening on" in line, (line, self.proc.stderr.read() if self.proc.poll() is not None else "")
 
+    def wait_open(self, n: int) -> None:
+        """Until the worker has instantiated n components (the run is about to step)."""
+        opened = 0
+        while opened < n:
+            line = self.proc.stdout.readline()
+            assert line, self.proc.stderr.read()
+            opened += ": open component " in line
+
     def kill(self) -> None:
         if self.proc.poll() is None:
             os.killpg(self.proc.pid, signal.SIGKILL)
@@ -135,6 +143,11 @@ def netns_host():
         _ip("netns", "del", ns, check=False)
 
 
+def _errors(stderr: str) -> list[str]:
+    """The error lines (the run also says on stderr that it is attachable)."""
+    return [line for line in stderr.splitlines() if line.startswith("error:")]
+
+
 def _run_remote(ssd, out, *extra):
     return rtcosim("run", ssd, "--out", out, "--watchdog", "4", *extra)
 
@@ -169,7 +182,7 @@ def test_a_worker_refuses_an_fmu_whose_hash_differs(loop_system, loopback_worker
     out = tmp_path / "r.csv"
     proc = _run_remote(loop_system("hash"), out, "--remote", f"g={w.host}")
     assert proc.returncode != 0
-    err = proc.stderr.strip().splitlines()
+    err = _errors(proc.stderr)
     assert len(err) == 1, proc.stderr
     assert "refused" in err[0] and "Gain.fmu" in err[0] and "sha256" in err[0] and w.host in err[0]
     missing = _run_remote(loop_system("hash2"), out, "--remote", f"i1={w.host}")  # no Integrator.fmu there
@@ -183,7 +196,7 @@ def test_bad_remote_options_are_one_line_errors(loop_system, tmp_path):
                         (["--remote", "g=127.0.0.1", "--workers", "0"], "need worker processes")):
         proc = rtcosim("run", ssd, *args)
         assert proc.returncode != 0
-        assert len(proc.stderr.strip().splitlines()) == 1 and words in proc.stderr, (args, proc.stderr)
+        assert len(_errors(proc.stderr)) == 1 and words in proc.stderr, (args, proc.stderr)
     port = _free_port()  # nobody listens there
     proc = rtcosim("run", ssd, "--remote", f"g=tcp/127.0.0.1:{port}")
     assert proc.returncode != 0 and "not reached" in proc.stderr and f"127.0.0.1:{port}" in proc.stderr
@@ -191,8 +204,8 @@ def test_bad_remote_options_are_one_line_errors(loop_system, tmp_path):
 
 def _assert_clean_loss(proc, out, host, comps):
     assert proc.returncode != 0
-    err = proc.stderr.strip().splitlines()
-    assert len(err) == 1, proc.stderr
+    err = _errors(proc.stderr)
+    assert len(err) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert host in err[0] and "lost" in err[0] and all(c in err[0] for c in comps), err[0]
     rows = read_csv(out)
     assert rows, "the CSV lost its rows"
@@ -211,7 +224,8 @@ def test_killing_the_remote_worker_stops_the_run_cleanly(loop_system, loopback_w
     w = loopback_worker()
     out = tmp_path / "k.csv"
     run = _start_realtime(loop_system("kill", stop=20.0), out, "--remote", f"g={w.host}", "--remote", f"i1={w.host}")
-    time.sleep(3.0)
+    w.wait_open(2)
+    time.sleep(1.0)
     assert run.poll() is None, run.communicate()
     w.kill()
     _o, err = run.communicate(timeout=30)
@@ -231,17 +245,20 @@ def test_a_remote_worker_in_a_network_namespace(loop_system, netns_host, tmp_pat
         proc = _run_remote(loop_system("ns"), out, "--remote", f"g={host}", "--remote", f"i3={addr}")
         assert proc.returncode == 0, proc.stderr
         assert out.read_bytes() == ref.read_bytes()
+        w.wait_open(2)  # that run's two
         # the network cut: the link goes down in the namespace while a real-time run is on
         out = tmp_path / "cut.csv"
         run = _start_realtime(loop_system("cut", stop=20.0), out, "--remote", f"g={host}", "--remote",
                               f"i1={host}")
-        time.sleep(3.0)
+        w.wait_open(2)
+        time.sleep(1.0)
         assert run.poll() is None, run.communicate()
         _ip("netns", "exec", ns, "ip", "link", "set", dev, "down")
         t0 = time.monotonic()
         _o, err = run.communicate(timeout=60)
-        assert time.monotonic() - t0 < 4 + 8  # within the watchdog (plus the run's own clean-up)
+        took = time.monotonic() - t0
         run.stderr = err
+        assert took < 4 + 2, (took, err)  # within the watchdog (plus the run's own clean-up)
         _assert_clean_loss(run, out, host, ["g", "i1"])
     finally:
         w.kill()

@@ -51,8 +51,9 @@ __all__ = ["KEY", "DEFAULT_PORT", "locator", "session_config", "remote_hosts", "
 
 KEY = "rtcosim/worker/rpc"
 DEFAULT_PORT = 7447
-CONNECT_TIMEOUT_S = 10.0  # reaching the worker, and each request during initialization
+CONNECT_TIMEOUT_S = 5.0  # reaching the worker, and each request during initialization
 _sha_cache: dict[tuple[str, int, int], str] = {}
+_ABANDONED: list = []  # sessions to lost workers, never closed (see RemoteLink.close)
 
 
 class RemoteWorkerError(SimulationError):
@@ -197,6 +198,11 @@ class RemoteLink:
 
     def close(self) -> None:
         s, self.session = getattr(self, "session", None), None
+        if s is not None and self.lost:
+            # closing (or dropping) the session would wait ~10 s for a peer that is gone, then
+            # panic: keep it referenced; the proxy worker process ends with os._exit soon after
+            _ABANDONED.append(s)
+            return
         if s is not None:
             try:
                 s.close()
@@ -443,6 +449,11 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
             try:
                 msg = json.loads(query.payload.to_bytes()) if query.payload is not None else {}
                 body = _handle(msg, hosted, fmus_dir, idle_s)
+                if msg.get("op") in ("open", "close") and "error" not in body:
+                    print(f"rtcosim worker: run {msg.get('run')}: {msg['op']} component {msg.get('name', msg.get('id'))}",
+                          file=out, flush=True)
+                elif "error" in body and msg.get("op") == "open":
+                    print(f"rtcosim worker: run {msg.get('run')}: {body['error']}", file=out, flush=True)
             except Exception as exc:  # a bad request is answered, never fatal to the worker
                 body = {"error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
             try:
