@@ -38,7 +38,10 @@ import ctypes
 import hashlib
 import json
 import os
+import queue
+import signal
 import sys
+import threading
 import time
 import uuid
 from ctypes import POINTER, c_bool, c_double, c_int, c_int32, c_size_t, c_uint32, c_void_p
@@ -434,39 +437,61 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
         raise ConfigError(f"--listen {listen}: zenoh cannot listen there ({exc}); give an address of this host, "
                           "e.g. tcp/10.0.0.2:7447") from None
     hosted: dict[tuple[str, str], _Hosted] = {}
+    queryable = None
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _stop_on_sigterm)
     try:
-        queryable = session.declare_queryable(KEY)
+        # zenoh's thread hands each query to this one (FMI calls stay in the main thread); a
+        # queue with a timeout keeps Ctrl-C and SIGTERM working while idle
+        incoming: queue.SimpleQueue = queue.SimpleQueue()
+        queryable = session.declare_queryable(KEY, incoming.put)
         print(f"rtcosim worker: listening on {locator(listen) if not config_file else config_file}, FMUs from "
               f"{os.path.abspath(fmus_dir)}", file=out, flush=True)
         while stop is None or not stop():
             try:
-                query = queryable.try_recv() if stop is not None else queryable.recv()
-            except Exception:
-                break
-            if query is None:
-                time.sleep(0.0005)
+                query = incoming.get(timeout=0.2)
+            except queue.Empty:
                 continue
             try:
                 msg = json.loads(query.payload.to_bytes()) if query.payload is not None else {}
                 body = _handle(msg, hosted, fmus_dir, idle_s)
                 if msg.get("op") in ("open", "close") and "error" not in body:
-                    print(f"rtcosim worker: run {msg.get('run')}: {msg['op']} component {msg.get('name', msg.get('id'))}",
-                          file=out, flush=True)
+                    _say(out, f"run {msg.get('run')}: {msg['op']} component {msg.get('name', msg.get('id'))}")
                 elif "error" in body and msg.get("op") == "open":
-                    print(f"rtcosim worker: run {msg.get('run')}: {body['error']}", file=out, flush=True)
+                    _say(out, f"run {msg.get('run')}: {body['error']}")
             except Exception as exc:  # a bad request is answered, never fatal to the worker
                 body = {"error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
             try:
                 query.reply(query.key_expr, json.dumps(body, separators=(",", ":")))
             finally:
                 query.drop()
+    except _Terminated:
+        pass
     finally:
+        if queryable is not None:
+            queryable.undeclare()
         for h in hosted.values():
             try:
                 h.slave.close()
             except Exception:
                 pass
         session.close()
+
+
+def _say(out, text: str) -> None:
+    """One log line; a closed or full output never stops the worker."""
+    try:
+        print(f"rtcosim worker: {text}", file=out, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
+class _Terminated(BaseException):
+    pass
+
+
+def _stop_on_sigterm(signum, frame):
+    raise _Terminated()
 
 
 def _handle(msg: dict, hosted: dict, fmus_dir: str, idle_s: float) -> dict:

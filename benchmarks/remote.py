@@ -1,0 +1,236 @@
+"""A remote worker's cost per tick against the same component local.
+
+A two-FMU feedback loop (Integrator <-> Gain, h = 1 ms) runs as fast as possible with
+the Gain stepped
+
+  * local, 1 worker:     both FMUs in the coordinating worker (the baseline)
+  * local, 2 workers:    the Gain in a second local worker process (shared-memory hand-off)
+  * remote, loopback:    the Gain on `rtcosim worker` at tcp/127.0.0.1 (a proxy worker + zenoh)
+  * remote, netns:       the Gain on `rtcosim worker` in a network namespace over a veth pair
+                         (made and removed by this script; skipped where namespaces are not allowed)
+
+Beside them, the machine's floor for the same path, measured in this run: the round trip
+of one small zenoh query/reply between two processes over the same link. Each figure is
+the median over repeated runs (each in a fresh process) of microseconds per tick. The
+headline is the loopback remote worker's extra cost per tick over the local baseline.
+
+    python benchmarks/remote.py [--quick]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import shutil
+import socket
+import statistics
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tests.fmus.build import build_test_fmus  # noqa: E402
+
+H = 1e-3
+
+
+def _system(fmus: dict, gain_worker=None, gain_host=None):
+    from orchestrator.ssp.model import Component, Connection, ParameterValue, SystemStructure
+
+    comps = (Component("i", str(fmus["Integrator"]), parameters=(ParameterValue("x0", "Real", 1.0),)),
+             Component("g", str(fmus["Gain"]), parameters=(ParameterValue("k", "Real", -0.5),), worker=gain_worker,
+                       host=gain_host))
+    cons = (Connection("i", "x", "g", "u"), Connection("g", "y", "i", "u"))
+    return SystemStructure(name="remotebench", file="remotebench", ssp_version="1.0", components=comps,
+                           connections=cons, base_step=H, start_time=0.0, stop_time=1e9)
+
+
+def _run(fmus, ticks, workers, gain_worker, gain_host, queue) -> None:
+    from orchestrator.plan import build_plan
+    from orchestrator.run import RunOptions, run_plan
+
+    plan = build_plan(_system(fmus, gain_worker, gain_host), stop_time=ticks * H, step=H)
+    res = run_plan(plan, RunOptions(workers=workers, name=f"remotebench{os.getpid()}"))
+    queue.put(res.wall_seconds / res.ticks * 1e6)
+
+
+def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None) -> float:
+    ctx = mp.get_context("spawn")  # no zenoh session in this process before a fork
+    out = []
+    for _ in range(repeats):
+        q = ctx.Queue()
+        p = ctx.Process(target=_run, args=(fmus, ticks, workers, gain_worker, gain_host, q))
+        p.start()
+        out.append(_result(p, q))
+    return statistics.median(out)
+
+
+def _result(p, q):
+    """The child's figure, or SystemExit when it ended without one."""
+    import queue as queue_mod
+
+    while True:
+        try:
+            v = q.get(timeout=0.5)
+            p.join()
+            return v
+        except queue_mod.Empty:
+            if not p.is_alive():
+                raise SystemExit(f"benchmark child failed (exit code {p.exitcode})")
+
+
+def _echo_floor(host: str, n: int, queue) -> None:
+    """Median round trip (us) of a small query to the echo queryable at ``host``."""
+    import zenoh
+
+    from orchestrator.engine.remote import session_config
+
+    s = zenoh.open(session_config(connect=[host]))
+    q = s.declare_querier("rtcosim/bench/echo", timeout=2.0)
+    while not q.matching_status.matching:
+        time.sleep(0.001)
+    lat = []
+    for _ in range(n):
+        t = time.perf_counter_ns()
+        r = q.get(payload=b'{"op":"step","t":0.001,"sets":[[0,[1],[0.5]]]}').recv()
+        lat.append(time.perf_counter_ns() - t)
+        assert r.ok is not None
+    s.close()
+    queue.put(statistics.median(lat) / 1e3)
+
+
+ECHO_SERVER = """
+import sys, time, zenoh
+sys.path.insert(0, {root!r})
+from orchestrator.engine.remote import session_config
+s = zenoh.open(session_config(listen=[{host!r}]))
+def on(q):
+    q.reply(q.key_expr, q.payload.to_bytes()); q.drop()
+qq = s.declare_queryable("rtcosim/bench/echo", on)
+print("ready", flush=True)
+sys.stdin.read()
+import os; os._exit(0)  # no session close: it may wait for the peer that just left
+"""
+
+
+def _floor(host: str, n: int, netns: str | None = None) -> float:
+    cmd = [sys.executable, "-c", ECHO_SERVER.format(root=str(ROOT), host=host)]
+    if netns:
+        cmd = ["ip", "netns", "exec", netns] + cmd
+    server = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert server.stdout.readline().strip() == "ready"
+        ctx = mp.get_context("spawn")
+        q = ctx.Queue()
+        p = ctx.Process(target=_echo_floor, args=(host, n, q))
+        p.start()
+        return _result(p, q)
+    finally:
+        server.stdin.close()
+        try:
+            server.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            server.kill()
+            server.wait()
+
+
+class _Worker:
+    def __init__(self, host: str, fmus_dir: Path, netns: str | None = None):
+        cmd = [sys.executable, "-m", "io_clients.cli", "worker", "--listen", host, "--fmus", str(fmus_dir)]
+        if netns:
+            cmd = ["ip", "netns", "exec", netns] + cmd
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+        assert "listening" in self.proc.stdout.readline()
+        self.proc.stdout.close()  # its per-run log lines are not needed here (the worker goes on without)
+
+    def stop(self):
+        self.proc.terminate()
+        self.proc.wait(timeout=10)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _netns():
+    """(namespace, address, cleanup) of a veth-connected namespace, or None."""
+    if shutil.which("ip") is None:
+        return None
+    tag = uuid.uuid4().hex[:6]
+    ns, a, b = f"rtb{tag}", f"rtb{tag}a", f"rtb{tag}b"
+    net = f"10.{200 + int(tag[0], 16)}.{int(tag[1:3], 16) % 250 + 2}"
+
+    def ip(*args):
+        return subprocess.run(["ip", *args], capture_output=True).returncode == 0
+
+    def cleanup():
+        ip("link", "del", a)
+        ip("netns", "del", ns)
+    if not ip("netns", "add", ns):
+        return None
+    ok = all(ip(*c) for c in (["link", "add", a, "type", "veth", "peer", "name", b], ["link", "set", b, "netns", ns],
+                              ["addr", "add", f"{net}.1/24", "dev", a], ["link", "set", a, "up"],
+                              ["netns", "exec", ns, "ip", "addr", "add", f"{net}.2/24", "dev", b],
+                              ["netns", "exec", ns, "ip", "link", "set", b, "up"],
+                              ["netns", "exec", ns, "ip", "link", "set", "lo", "up"]))
+    if not ok:
+        cleanup()
+        return None
+    return ns, f"{net}.2", cleanup
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer ticks and repeats (finishes within 60 s)")
+    args = ap.parse_args()
+    ticks, repeats, echoes = (1000, 1, 500) if args.quick else (5000, 3, 3000)
+    fmus_dir = ROOT / "build" / "test-fmus"
+    fmus = {k: str(v) for k, v in build_test_fmus(fmus_dir).items()}
+    rows = []
+    local1 = _measure(fmus, ticks, repeats, 1)
+    rows.append(("local, 1 worker", local1, None))
+    rows.append(("local, 2 workers (g in worker 2)", _measure(fmus, ticks, repeats, 2, gain_worker=2), None))
+    loop_host = f"tcp/127.0.0.1:{_free_port()}"
+    w = _Worker(loop_host, fmus_dir)
+    try:
+        loop = _measure(fmus, ticks, repeats, 1, gain_host=loop_host)
+    finally:
+        w.stop()
+    floor_host = f"tcp/127.0.0.1:{_free_port()}"
+    rows.append(("remote, loopback", loop, _floor(floor_host, echoes)))
+    ns = _netns()
+    if ns is not None:
+        name, addr, cleanup = ns
+        try:
+            host = f"tcp/{addr}:7447"
+            w = _Worker(host, fmus_dir, netns=name)
+            try:
+                rows.append(("remote, netns veth", _measure(fmus, ticks, repeats, 1, gain_host=host),
+                             _floor(f"tcp/{addr}:7448", echoes, netns=name)))
+            finally:
+                w.stop()
+        finally:
+            cleanup()
+    else:
+        print("(network namespaces not allowed here: no netns row)")
+    print(f"{ticks} ticks x {repeats} run(s), h = 1 ms, as fast as possible; median us per tick")
+    print(f"{'layout':36s} {'us/tick':>9s} {'extra vs local':>15s} {'zenoh RTT floor':>16s} {'extra/floor':>12s}")
+    for name, us, floor in rows:
+        extra = us - local1
+        fl = f"{floor:16.1f}" if floor else f"{'':16s}"
+        ratio = f"{extra / floor:12.2f}" if floor else f"{'':12s}"
+        print(f"{name:36s} {us:9.1f} {extra:15.1f} {fl} {ratio}")
+    print(json.dumps({n: round(u, 2) for n, u, _f in rows}))
+    print(f"headline: remote worker cost per tick = {loop - local1:.0f} us")
+
+
+if __name__ == "__main__":
+    main()
