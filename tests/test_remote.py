@@ -197,6 +197,11 @@ def test_bad_remote_options_are_one_line_errors(loop_system, tmp_path):
         proc = rtcosim("run", ssd, *args)
         assert proc.returncode != 0
         assert len(_errors(proc.stderr)) == 1 and words in proc.stderr, (args, proc.stderr)
+    (tmp_path / "bad.json5").write_text("{ listen: ")
+    for args, words in ((["--fmus", str(tmp_path / "nosuch")], "no such folder"),
+                        (["--zenoh-config", str(tmp_path / "bad.json5")], "not a usable zenoh configuration")):
+        proc = rtcosim("worker", "--listen", f"tcp/127.0.0.1:{_free_port()}", *args)
+        assert proc.returncode != 0 and len(_errors(proc.stderr)) == 1 and words in proc.stderr, proc.stderr
     port = _free_port()  # nobody listens there
     proc = rtcosim("run", ssd, "--remote", f"g=tcp/127.0.0.1:{port}")
     assert proc.returncode != 0 and "not reached" in proc.stderr and f"127.0.0.1:{port}" in proc.stderr
@@ -262,3 +267,11 @@ def test_a_remote_worker_in_a_network_namespace(loop_system, netns_host, tmp_pat
         _assert_clean_loss(run, out, host, ["g", "i1"])
     finally:
         w.kill()
+
+
+def test_an_empty_host_annotation_is_reported_with_its_line(loop_system, tmp_path):
+    ssd = loop_system("emptyhost", {"i2": " "})
+    proc = rtcosim("validate", ssd)
+    assert proc.returncode == 2
+    line = [x for x in proc.stderr.splitlines() if "rt:Component@host" in x]
+    assert len(line) == 1 and "emptyhost.ssd:" in line[0] and "is empty" in line[0], proc.stderr

@@ -28,8 +28,8 @@ def register(sub) -> None:
     p.add_argument("--fmus", default=".", metavar="DIR",
                    help="folder with this host's copies of the FMUs, found by file name (default: .)")
     p.add_argument("--zenoh-config", metavar="FILE.json5",
-                   help="zenoh's own configuration instead of the defaults (TLS, mTLS, access control); its "
-                        "listen endpoints replace --listen")
+                   help="zenoh's own configuration instead of the defaults (TLS, mTLS, access control); "
+                        "it listens on --listen")
     p.set_defaults(handler=_cmd_worker)
 
 

@@ -76,14 +76,20 @@ def locator(host: str) -> str:
 
 
 def session_config(*, listen=(), connect=(), config_file: str | None = None):
-    """A zenoh Config: ``config_file`` (zenoh's json5) as it is, else rtcosim's defaults."""
+    """A zenoh Config: ``config_file`` (zenoh's json5: TLS, mTLS, access control) with its
+    endpoints replaced by ``listen``/``connect`` where given, else rtcosim's defaults."""
     import zenoh
 
     if config_file:
         try:
-            return zenoh.Config.from_file(config_file)
+            c = zenoh.Config.from_file(config_file)
+            if listen:
+                c.insert_json5("listen/endpoints", json.dumps(list(listen)))
+            if connect:
+                c.insert_json5("connect/endpoints", json.dumps(list(connect)))
+            return c
         except Exception as exc:  # zenoh raises its own ZError
-            raise ConfigError(f"{config_file}: not a usable zenoh configuration ({exc}); see zenoh's "
+            raise ConfigError(f"{config_file}: not a usable zenoh configuration ({_short(exc)}); see zenoh's "
                               "DEFAULT_CONFIG.json5 for the format") from None
     c = zenoh.Config()
     c.insert_json5("mode", '"peer"')
@@ -93,6 +99,13 @@ def session_config(*, listen=(), connect=(), config_file: str | None = None):
     c.insert_json5("scouting/gossip/enabled", "false")
     c.insert_json5("transport/shared_memory/enabled", "false")
     return c
+
+
+def _short(exc) -> str:
+    """zenoh's message without its Rust source locations (' at /path/file.rs:12.')."""
+    import re
+
+    return " ".join(re.sub(r"\s+at /\S+\.rs:\d+\.?", "", str(exc)).split())
 
 
 def fmu_sha256(path: str) -> str:
@@ -160,12 +173,11 @@ class RemoteLink:
         self.run_id = uuid.uuid4().hex[:12]
         self._open = 0
         try:
-            self.session = zenoh.open(session_config(connect=[host] if not config_file else (),
-                                                     config_file=config_file))
+            self.session = zenoh.open(session_config(connect=[host], config_file=config_file))
         except ConfigError:
             raise
         except Exception as exc:
-            raise RemoteWorkerError(f"remote worker {host}: cannot open a zenoh session ({exc})") from None
+            raise RemoteWorkerError(f"remote worker {host}: cannot open a zenoh session ({_short(exc)})") from None
         self._querier = self.session.declare_querier(KEY, timeout=self.timeout)
         self._init_querier = self.session.declare_querier(KEY, timeout=CONNECT_TIMEOUT_S)
         deadline = time.monotonic() + CONNECT_TIMEOUT_S
@@ -429,29 +441,18 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
     if not os.path.isdir(fmus_dir):
         raise ConfigError(f"--fmus {fmus_dir}: no such folder; give the folder holding this host's copies of the FMUs")
     try:
-        session = zenoh.open(session_config(listen=[locator(listen)] if not config_file else (),
-                                            config_file=config_file))
+        session = zenoh.open(session_config(listen=[locator(listen)], config_file=config_file))
     except ConfigError:
         raise
     except Exception as exc:
-        raise ConfigError(f"--listen {listen}: zenoh cannot listen there ({exc}); give an address of this host, "
+        raise ConfigError(f"--listen {listen}: zenoh cannot listen there ({_short(exc)}); give an address of this host, "
                           "e.g. tcp/10.0.0.2:7447") from None
     hosted: dict[tuple[str, str], _Hosted] = {}
     queryable = None
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _stop_on_sigterm)
     try:
-        # zenoh's thread hands each query to this one (FMI calls stay in the main thread); a
-        # queue with a timeout keeps Ctrl-C and SIGTERM working while idle
-        incoming: queue.SimpleQueue = queue.SimpleQueue()
-        queryable = session.declare_queryable(KEY, incoming.put)
-        print(f"rtcosim worker: listening on {locator(listen) if not config_file else config_file}, FMUs from "
-              f"{os.path.abspath(fmus_dir)}", file=out, flush=True)
-        while stop is None or not stop():
-            try:
-                query = incoming.get(timeout=0.2)
-            except queue.Empty:
-                continue
+        def answer(query):
             try:
                 msg = json.loads(query.payload.to_bytes()) if query.payload is not None else {}
                 body = _handle(msg, hosted, fmus_dir, idle_s)
@@ -465,6 +466,19 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
                 query.reply(query.key_expr, json.dumps(body, separators=(",", ":")))
             finally:
                 query.drop()
+
+        # zenoh's thread hands each query to the main thread, which makes every FMI call (an
+        # FMU may expect one thread); the queue's timeout keeps Ctrl-C and SIGTERM working.
+        # Answering in zenoh's thread instead measured no faster here (benchmarks/remote.py).
+        incoming: queue.SimpleQueue = queue.SimpleQueue()
+        queryable = session.declare_queryable(KEY, incoming.put)
+        print(f"rtcosim worker: listening on {locator(listen)}{' (' + config_file + ')' if config_file else ''}, "
+              f"FMUs from {os.path.abspath(fmus_dir)}", file=out, flush=True)
+        while stop is None or not stop():
+            try:
+                answer(incoming.get(timeout=0.2))
+            except queue.Empty:
+                continue
     except _Terminated:
         pass
     finally:
