@@ -62,8 +62,10 @@ def loop_system(tmp_path, test_fmus):
 class Worker:
     """`rtcosim worker` in a child process (optionally inside a network namespace)."""
 
-    def __init__(self, listen: str, fmus: Path, *, netns: str | None = None):
+    def __init__(self, listen: str, fmus: Path, *, netns: str | None = None, config: Path | None = None):
         cmd = [sys.executable, "-m", "io_clients.cli", "worker", "--listen", listen, "--fmus", str(fmus)]
+        if config:
+            cmd += ["--zenoh-config", str(config)]
         if netns:
             cmd = ["ip", "netns", "exec", netns] + cmd
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -275,3 +277,56 @@ def test_an_empty_host_annotation_is_reported_with_its_line(loop_system, tmp_pat
     assert proc.returncode == 2
     line = [x for x in proc.stderr.splitlines() if "rt:Component@host" in x]
     assert len(line) == 1 and "emptyhost.ssd:" in line[0] and "is empty" in line[0], proc.stderr
+
+
+def _certificates(folder: Path) -> bool:
+    """A test CA and a server and client certificate for 127.0.0.1 (openssl)."""
+    if shutil.which("openssl") is None:
+        return False
+    run = lambda *a: subprocess.run(["openssl", *a], cwd=folder, capture_output=True, check=True)  # noqa: E731
+    run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem", "-days", "2",
+        "-subj", "/CN=rtcosim test CA")
+    for who in ("server", "client"):
+        run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{who}.key", "-out", f"{who}.csr", "-subj", "/CN=localhost")
+        (folder / f"{who}.ext").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
+        run("x509", "-req", "-in", f"{who}.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial", "-out",
+            f"{who}.pem", "-days", "2", "-extfile", f"{who}.ext")
+    return True
+
+
+def _tls_config(folder: Path, name: str, tls: dict) -> Path:
+    import json
+
+    body = {"mode": "peer", "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False}},
+            "transport": {"link": {"tls": {k: (str(folder / v) if isinstance(v, str) else v) for k, v in tls.items()}}}}
+    path = folder / f"{name}.json5"
+    path.write_text(json.dumps(body))
+    return path
+
+
+def test_a_remote_worker_over_mutual_tls(loop_system, tmp_path):
+    certs = tmp_path / "certs"
+    certs.mkdir()
+    if not _certificates(certs):
+        pytest.skip("no openssl to make test certificates")
+    server = _tls_config(certs, "server", {"root_ca_certificate": "ca.pem", "listen_private_key": "server.key",
+                                           "listen_certificate": "server.pem", "enable_mtls": True})
+    client = _tls_config(certs, "client", {"root_ca_certificate": "ca.pem", "enable_mtls": True,
+                                           "connect_private_key": "client.key", "connect_certificate": "client.pem"})
+    anonymous = _tls_config(certs, "anonymous", {"root_ca_certificate": "ca.pem"})
+    host = f"tls/127.0.0.1:{_free_port()}"
+    ref = tmp_path / "local.csv"
+    assert rtcosim("run", loop_system("tlocal"), "--out", ref).returncode == 0
+    w = Worker(host, tmp_path, config=server)
+    try:
+        out = tmp_path / "tls.csv"
+        proc = _run_remote(loop_system("tls"), out, "--remote", f"g={host}", "--remote-zenoh-config", client)
+        assert proc.returncode == 0, proc.stderr
+        assert out.read_bytes() == ref.read_bytes()
+        # without a client certificate, or in the clear, the worker is not reached
+        for extra in (["--remote", f"g={host}", "--remote-zenoh-config", anonymous],
+                      ["--remote", f"g={host.replace('tls/', 'tcp/')}"]):
+            proc = _run_remote(loop_system("tlsno"), tmp_path / "no.csv", *extra)
+            assert proc.returncode != 0 and "not reached" in proc.stderr, proc.stderr
+    finally:
+        w.kill()

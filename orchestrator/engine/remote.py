@@ -186,7 +186,7 @@ class RemoteLink:
                 self.close()
                 raise RemoteWorkerError(f"remote worker {host} (components {', '.join(self.components)}): not reached "
                                         f"within {CONNECT_TIMEOUT_S:g} s; start `rtcosim worker --listen {host}` there "
-                                        "and check the network")
+                                        "and check the network (and, with TLS, the certificates)")
             time.sleep(0.002)
 
     def describe(self) -> str:
@@ -457,7 +457,7 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
                 msg = json.loads(query.payload.to_bytes()) if query.payload is not None else {}
                 body = _handle(msg, hosted, fmus_dir, idle_s)
                 if msg.get("op") in ("open", "close") and "error" not in body:
-                    _say(out, f"run {msg.get('run')}: {msg['op']} component {msg.get('name', msg.get('id'))}")
+                    _say(out, f"run {msg.get('run')}: {msg['op']} component {body.get('name', '?')}")
                 elif "error" in body and msg.get("op") == "open":
                     _say(out, f"run {msg.get('run')}: {body['error']}")
             except Exception as exc:  # a bad request is answered, never fatal to the worker
@@ -530,7 +530,7 @@ def _handle(msg: dict, hosted: dict, fmus_dir: str, idle_s: float) -> dict:
         if key in hosted:
             hosted.pop(key).slave.close()
         hosted[key] = _Hosted(open_slave(path, str(msg["name"])), run)
-        return {"ok": 1}
+        return {"ok": 1, "name": str(msg["name"])}
     h = hosted.get(key)
     if h is None:
         return {"error": f"no instance '{msg.get('id')}' of this run here (the worker restarted?)"}
@@ -569,7 +569,7 @@ def _handle(msg: dict, hosted: dict, fmus_dir: str, idle_s: float) -> dict:
             return {"ok": 1}
         if op == "close":
             hosted.pop(key).slave.close()
-            return {"ok": 1}
+            return {"ok": 1, "name": s.name}
     except (FmuCallError, ValueError, KeyError) as exc:
         if op == "step":
             return {"fail": str(exc).splitlines()[0]}
