@@ -330,3 +330,23 @@ def test_a_remote_worker_over_mutual_tls(loop_system, tmp_path):
             assert proc.returncode != 0 and "not reached" in proc.stderr, proc.stderr
     finally:
         w.kill()
+
+
+@pytest.mark.parametrize("faulty", ["Faulty", "Faulty3"])
+def test_a_remote_fmu_ending_or_failing_behaves_as_a_local_one(tmp_path, test_fmus, loopback_worker, faulty):
+    for name in ("Counter", faulty):
+        shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
+    ssd = write_ssd(tmp_path, f"term{faulty}", [component("c", "Counter.fmu"),
+                                                component("f", f"{faulty}.fmu", params={"fail_at": 0.3})], [],
+                    h=0.1, stop=1.0)
+    w = loopback_worker()
+    ref, out = tmp_path / "local.csv", tmp_path / "remote.csv"
+    local = rtcosim("run", ssd, "--param", "f.mode=4", "--out", ref)
+    remote = _run_remote(ssd, out, "--param", "f.mode=4", "--remote", f"f={w.host}")
+    assert local.returncode == 0 and remote.returncode == 0, remote.stderr
+    assert "asked to end the simulation" in remote.stdout
+    assert out.read_bytes() == ref.read_bytes()
+    failing = _run_remote(ssd, out, "--param", "f.mode=1", "--remote", f"f={w.host}")  # the step returns Error
+    err = _errors(failing.stderr)
+    assert failing.returncode != 0 and len(err) == 1, failing.stderr
+    assert "component 'f'" in err[0] and w.host in err[0] and "Error" in err[0], err[0]
