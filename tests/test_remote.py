@@ -229,8 +229,9 @@ def _start_realtime(ssd, out, *extra):
 
 def test_killing_the_remote_worker_stops_the_run_cleanly(loop_system, loopback_worker, tmp_path):
     w = loopback_worker()
-    out = tmp_path / "k.csv"
-    run = _start_realtime(loop_system("kill", stop=20.0), out, "--remote", f"g={w.host}", "--remote", f"i1={w.host}")
+    out, rec = tmp_path / "k.csv", tmp_path / "k.mcap"
+    run = _start_realtime(loop_system("kill", stop=20.0), out, "--remote", f"g={w.host}", "--remote", f"i1={w.host}",
+                          "--record", rec)
     w.wait_open(2)
     time.sleep(1.0)
     assert run.poll() is None, run.communicate()
@@ -239,6 +240,10 @@ def test_killing_the_remote_worker_stops_the_run_cleanly(loop_system, loopback_w
     run.stderr = err
     run.returncode = run.returncode
     _assert_clean_loss(run, out, w.host, ["g", "i1"])
+    info = rtcosim("rec", "info", rec)  # the recording is whole too, up to the same tick
+    assert info.returncode == 0, info.stderr
+    n = len(read_csv(out))
+    assert f"{n} ticks, t=0..{(n - 1) / 100:g} s" in info.stdout and "ended: failed" in info.stdout, info.stdout
 
 
 def test_a_remote_worker_in_a_network_namespace(loop_system, netns_host, tmp_path):
