@@ -10,7 +10,8 @@ the Gain stepped
                          (made and removed by this script; skipped where namespaces are not allowed)
 
 Beside them, the machine's floor for the same path, measured in this run: the round trip
-of one small zenoh query/reply between two processes over the same link. Each figure is
+of one small zenoh query/reply between two processes over the same link; and one step
+request to the worker outside the tick loop (the floor plus the worker's own cost). Each figure is
 the median over repeated runs (each in a fresh process) of microseconds per tick. The
 headline is the loopback remote worker's extra cost per tick over the local baseline.
 
@@ -102,6 +103,34 @@ def _echo_floor(host: str, n: int, queue) -> None:
         assert r.ok is not None
     s.close()
     queue.put(statistics.median(lat) / 1e3)
+
+
+def _bare_requests(host: str, fmu: str, n: int, queue) -> None:
+    """Median time (us) of one step request to the worker at ``host`` outside the tick loop:
+    the floor plus the worker's own cost (hand-off to its main thread, JSON, FMI calls)."""
+    from orchestrator.engine.remote import RemoteLink, fmu_sha256
+
+    link = RemoteLink(host, ["g"], timeout=5.0)
+    link.call({"op": "open", "id": "0", "name": "g", "fmu": os.path.basename(fmu), "sha256": fmu_sha256(fmu),
+               "guid": ""}, init=True)
+    link.call({"op": "init", "id": "0", "start": 0.0, "stop": None, "tolerance": None, "values": []}, init=True)
+    link.call({"op": "exit_init", "id": "0"}, init=True)
+    lat = []
+    for k in range(n):
+        t = time.perf_counter_ns()
+        link.call({"op": "step", "id": "0", "t": k * H, "h": H, "sets": [[0, [1], [0.5]]], "gets": [[0, [3]]]})
+        lat.append(time.perf_counter_ns() - t)
+    link.call({"op": "close", "id": "0"}, init=True)
+    link.close()
+    queue.put(statistics.median(lat) / 1e3)
+
+
+def _bare(host: str, fmu: str, n: int) -> float:
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=_bare_requests, args=(host, fmu, n, q))
+    p.start()
+    return _result(p, q)
 
 
 ECHO_SERVER = """
@@ -202,10 +231,12 @@ def main() -> None:
     w = _Worker(loop_host, fmus_dir)
     try:
         loop = _measure(fmus, ticks, repeats, 1, gain_host=loop_host)
+        bare = _bare(loop_host, fmus["Gain"], echoes)
     finally:
         w.stop()
     floor_host = f"tcp/127.0.0.1:{_free_port()}"
-    rows.append(("remote, loopback", loop, _floor(floor_host, echoes)))
+    loop_floor = _floor(floor_host, echoes)
+    rows.append(("remote, loopback", loop, loop_floor))
     ns = _netns()
     if ns is not None:
         name, addr, cleanup = ns
@@ -215,6 +246,7 @@ def main() -> None:
             try:
                 rows.append(("remote, netns veth", _measure(fmus, ticks, repeats, 1, gain_host=host),
                              _floor(f"tcp/{addr}:7448", echoes, netns=name)))
+                ns_bare = _bare(host, fmus["Gain"], echoes)
             finally:
                 w.stop()
         finally:
@@ -228,6 +260,8 @@ def main() -> None:
         fl = f"{floor:16.1f}" if floor else f"{'':16s}"
         ratio = f"{extra / floor:12.2f}" if floor else f"{'':12s}"
         print(f"{name:36s} {us:9.1f} {extra:15.1f} {fl} {ratio}")
+    print(f"one step request to the worker outside the tick loop: {bare:.1f} us over loopback "
+          f"(floor {loop_floor:.1f})" + (f", {ns_bare:.1f} us over the veth link" if ns is not None else ""))
     print(json.dumps({n: round(u, 2) for n, u, _f in rows}))
     print(f"headline: remote worker cost per tick = {loop - local1:.0f} us")
 
