@@ -35,7 +35,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.fmus.build import build_test_fmus  # noqa: E402
+from tests.fmus.build import build_test_fmus  # noqa: E402 - after the path set-up
 
 H = 1e-3
 
@@ -198,7 +198,7 @@ def _netns():
     net = f"10.{200 + int(tag[0], 16)}.{int(tag[1:3], 16) % 250 + 2}"
 
     def ip(*args):
-        return subprocess.run(["ip", *args], capture_output=True).returncode == 0
+        return subprocess.run(["ip", *args], capture_output=True, check=False).returncode == 0
 
     def cleanup():
         ip("link", "del", a)

@@ -288,11 +288,12 @@ def _certificates(folder: Path) -> bool:
     """A test CA and a server and client certificate for 127.0.0.1 (openssl)."""
     if shutil.which("openssl") is None:
         return False
-    run = lambda *a: subprocess.run(["openssl", *a], cwd=folder, capture_output=True, check=True)  # noqa: E731
+    run = lambda *a: subprocess.run(["openssl", *a], cwd=folder, capture_output=True, check=True)
     run("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem", "-days", "2",
         "-subj", "/CN=rtcosim test CA")
     for who in ("server", "client"):
-        run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{who}.key", "-out", f"{who}.csr", "-subj", "/CN=localhost")
+        run("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{who}.key", "-out", f"{who}.csr", "-subj",
+            "/CN=localhost")
         (folder / f"{who}.ext").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\n")
         run("x509", "-req", "-in", f"{who}.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial", "-out",
             f"{who}.pem", "-days", "2", "-extfile", f"{who}.ext")

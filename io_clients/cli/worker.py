@@ -33,4 +33,4 @@ def register(sub) -> None:
     p.set_defaults(handler=_cmd_worker)
 
 
-__all__ = ["register", "argparse"]
+__all__ = ["argparse", "register"]

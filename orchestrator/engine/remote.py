@@ -49,8 +49,8 @@ from ctypes import POINTER, c_bool, c_double, c_int, c_int32, c_size_t, c_uint32
 from orchestrator.errors import ConfigError, SimulationError
 from orchestrator.fmi.description import STORE_STR, WIRE_BOOL2, WIRE_F64, WIRE_I32, WIRE_STR
 
-__all__ = ["KEY", "DEFAULT_PORT", "locator", "session_config", "remote_hosts", "RemoteSlave", "RemoteLink",
-           "RemoteWorkerError", "serve_worker", "fmu_sha256"]
+__all__ = ["DEFAULT_PORT", "KEY", "RemoteFactory", "RemoteLink", "RemoteSlave", "RemoteWorkerError", "fmu_sha256",
+           "locator", "place_remote", "remote_hosts", "serve_worker", "session_config"]
 
 KEY = "rtcosim/worker/rpc"
 DEFAULT_PORT = 7447
@@ -88,7 +88,7 @@ def session_config(*, listen=(), connect=(), config_file: str | None = None):
             if connect:
                 c.insert_json5("connect/endpoints", json.dumps(list(connect)))
             return c
-        except Exception as exc:  # zenoh raises its own ZError
+        except Exception as exc:  # noqa: BLE001 - zenoh's ZError, or a parse error of its own
             raise ConfigError(f"{config_file}: not a usable zenoh configuration ({_short(exc)}); see zenoh's "
                               "DEFAULT_CONFIG.json5 for the format") from None
     c = zenoh.Config()
@@ -176,7 +176,7 @@ class RemoteLink:
             self.session = zenoh.open(session_config(connect=[host], config_file=config_file))
         except ConfigError:
             raise
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001 - zenoh's ZError: reported in one line
             raise RemoteWorkerError(f"remote worker {host}: cannot open a zenoh session ({_short(exc)})") from None
         self._querier = self.session.declare_querier(KEY, timeout=self.timeout)
         self._init_querier = self.session.declare_querier(KEY, timeout=CONNECT_TIMEOUT_S)
@@ -200,7 +200,7 @@ class RemoteLink:
         wait = CONNECT_TIMEOUT_S if init else self.timeout
         try:
             reply = querier.get(payload=json.dumps(msg, separators=(",", ":"))).recv()
-        except Exception:  # the handler closed without a reply: nobody answered (the worker is gone)
+        except Exception:  # noqa: BLE001 - the handler closed without a reply: nobody answered (worker gone)
             reply = None
         if reply is None or reply.ok is None:
             why = "no reply (the worker is gone)" if reply is None else f"no reply within {wait:g} s"
@@ -221,7 +221,7 @@ class RemoteLink:
         if s is not None:
             try:
                 s.close()
-            except Exception:
+            except Exception:  # noqa: BLE001, S110 - close runs on error paths and must not raise
                 pass
 
 
@@ -231,7 +231,9 @@ _WIRE_CTYPES = None
 def _wire_ctypes():
     global _WIRE_CTYPES
     if _WIRE_CTYPES is None:
-        from orchestrator.fmi.slave import _WIRE_CTYPES as table  # one table of wire C types
+        from orchestrator.fmi.slave import (
+            _WIRE_CTYPES as table,  # one table of wire C types
+        )
 
         _WIRE_CTYPES = table
     return _WIRE_CTYPES
@@ -404,7 +406,7 @@ class RemoteSlave:
         bstat = ctypes.CFUNCTYPE(c_int, c_void_p, c_int, POINTER(c_int32))(bool_status)
         rstat = ctypes.CFUNCTYPE(c_int, c_void_p, c_int, POINTER(c_double))(real_status)
         keep += [step, bstat, rstat]
-        addr = lambda f: ctypes.cast(f, c_void_p).value  # noqa: E731
+        addr = lambda f: ctypes.cast(f, c_void_p).value
         # instance 1: any non-NULL value marks the slave as this worker's; the callbacks ignore it
         return NativeHandle(1, 2, addr(step), addr(bstat), addr(rstat), getters, setters)
 
@@ -444,9 +446,9 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
         session = zenoh.open(session_config(listen=[locator(listen)], config_file=config_file))
     except ConfigError:
         raise
-    except Exception as exc:
-        raise ConfigError(f"--listen {listen}: zenoh cannot listen there ({_short(exc)}); give an address of this host, "
-                          "e.g. tcp/10.0.0.2:7447") from None
+    except Exception as exc:  # noqa: BLE001 - zenoh's ZError: reported in one line
+        raise ConfigError(f"--listen {listen}: zenoh cannot listen there ({_short(exc)}); give an address of this "
+                          "host, e.g. tcp/10.0.0.2:7447") from None
     hosted: dict[tuple[str, str], _Hosted] = {}
     queryable = None
     if threading.current_thread() is threading.main_thread():
@@ -460,7 +462,7 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
                     _say(out, f"run {msg.get('run')}: {msg['op']} component {body.get('name', '?')}")
                 elif "error" in body and msg.get("op") == "open":
                     _say(out, f"run {msg.get('run')}: {body['error']}")
-            except Exception as exc:  # a bad request is answered, never fatal to the worker
+            except Exception as exc:  # noqa: BLE001 - a bad request is answered, never fatal to the worker
                 body = {"error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
             try:
                 query.reply(query.key_expr, json.dumps(body, separators=(",", ":")))
@@ -487,7 +489,7 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
         for h in hosted.values():
             try:
                 h.slave.close()
-            except Exception:
+            except Exception:  # noqa: BLE001, S110 - freeing the rest matters more than one FMU's error
                 pass
         session.close()
 
