@@ -203,7 +203,8 @@ class RemoteLink:
         except Exception:  # noqa: BLE001 - the handler closed without a reply: nobody answered (worker gone)
             reply = None
         if reply is None or reply.ok is None:
-            why = "no reply (the worker is gone)" if reply is None else f"no reply within {wait:g} s"
+            why = ("no reply (the worker is gone)" if reply is None else
+                   f"no reply within {wait:g} s (the network, the worker or its FMU stopped answering)")
             self.lost = f"{self.describe()} lost: {why}"
             raise RemoteWorkerError(self.lost)
         body = json.loads(reply.ok.payload.to_bytes())
