@@ -356,3 +356,21 @@ def test_a_remote_fmu_ending_or_failing_behaves_as_a_local_one(tmp_path, test_fm
     err = _errors(failing.stderr)
     assert failing.returncode != 0 and len(err) == 1, failing.stderr
     assert "component 'f'" in err[0] and w.host in err[0] and "Error" in err[0], err[0]
+
+
+def test_host_spellings_and_the_placement_of_remote_components():
+    from types import SimpleNamespace
+
+    from orchestrator.engine.remote import locator, place_remote
+
+    assert locator("10.0.0.2") == "tcp/10.0.0.2:7447"
+    assert locator("10.0.0.2:9000") == "tcp/10.0.0.2:9000"
+    assert locator("bench-pc") == "tcp/bench-pc:7447"
+    assert locator("tls/10.0.0.2:7447") == "tls/10.0.0.2:7447"
+    assert locator("fe80::1") == "tcp/[fe80::1]:7447" and locator("[fe80::1]:9") == "tcp/[fe80::1]:9"
+    plan = SimpleNamespace(components=[SimpleNamespace(name=n) for n in "abcde"])
+    # balanced onto local workers 0, 1, 2; b and d go to host x, e to host y: a stays in 0, c in 1,
+    # worker 2 (it had only b and d) is gone, then one proxy worker per host, in order of appearance
+    workers, proxies = place_remote(plan, [0, 2, 1, 2, 0], {"b": "tcp/x:1", "d": "tcp/x:1", "e": "tcp/y:1"})
+    assert workers == [0, 2, 1, 2, 3] and proxies == {2: "tcp/x:1", 3: "tcp/y:1"}
+    assert place_remote(plan, [0, 0, 0, 0, 0], {}) == ([0, 0, 0, 0, 0], {})

@@ -367,6 +367,9 @@ def run_distributed(plan: SystemPlan, options, db, observers, started: list, err
 
 
 def _distribute(plan, options, db, observers, started, n_workers, mp):
+    from orchestrator.engine.remote import place_remote, remote_hosts
+
+    hosts = remote_hosts(plan, options.remote)  # checked before anything is measured or forked
     costs = {}
     notes = []
     if n_workers > 1 and any(c.worker is None for c in plan.components):
@@ -374,9 +377,6 @@ def _distribute(plan, options, db, observers, started, n_workers, mp):
         if problem:
             notes.append(f"step costs not measured ({problem}); workers balanced by rate")
     workers = assign_workers(plan, n_workers, costs)
-    from orchestrator.engine.remote import place_remote, remote_hosts
-
-    hosts = remote_hosts(plan, options.remote)
     workers, proxies = place_remote(plan, workers, hosts)
     n_workers = max(workers) + 1 if workers else 1
     if n_workers > MAX_WORKERS:
