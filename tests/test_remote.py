@@ -276,6 +276,13 @@ def test_a_remote_worker_in_a_network_namespace(loop_system, netns_host, tmp_pat
         w.kill()
 
 
+def test_info_shows_the_annotated_host(loop_system):
+    proc = rtcosim("info", loop_system("info", {"g": "tcp/10.0.0.2:7447"}))
+    assert proc.returncode == 0, proc.stderr
+    line = [x for x in proc.stdout.splitlines() if x.strip().startswith("g ")]
+    assert len(line) == 1 and line[0].endswith("on tcp/10.0.0.2:7447"), proc.stdout
+
+
 def test_an_empty_host_annotation_is_reported_with_its_line(loop_system, tmp_path):
     ssd = loop_system("emptyhost", {"i2": " "})
     proc = rtcosim("validate", ssd)

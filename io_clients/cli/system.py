@@ -86,7 +86,7 @@ def _cmd_info(args) -> int:
     for c in plan.components:
         d = c.description
         print(f"  {c.name:<20} {d.fmi_version:<4} {d.model_identifier:<22} {c.rate:>4} {c.rate * plan.base_step:>10g}"
-              f"  {c.worker if c.worker is not None else 'auto'}")
+              f"  {c.worker if c.worker is not None else 'auto'}{'  on ' + c.host if c.host else ''}")
     print("\nsignals:")
     for s in plan.signals:
         if s.causality in ("parameter", "calculatedParameter", "structuralParameter") and not args.all:
