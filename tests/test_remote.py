@@ -191,7 +191,7 @@ def test_a_worker_refuses_an_fmu_whose_hash_differs(loop_system, loopback_worker
     assert missing.returncode != 0 and "no FMU 'Integrator.fmu'" in missing.stderr
 
 
-def test_bad_remote_options_are_one_line_errors(loop_system, tmp_path):
+def test_bad_remote_options_are_one_line_errors(loop_system, tmp_path, test_fmus):
     ssd = loop_system("bad")
     for args, words in ((["--remote", "nosuch=127.0.0.1"], "no component 'nosuch'"),
                         (["--remote", "g"], "give COMP=HOST"),
@@ -204,6 +204,10 @@ def test_bad_remote_options_are_one_line_errors(loop_system, tmp_path):
                         (["--zenoh-config", str(tmp_path / "bad.json5")], "not a usable zenoh configuration")):
         proc = rtcosim("worker", "--listen", f"tcp/127.0.0.1:{_free_port()}", *args)
         assert proc.returncode != 0 and len(_errors(proc.stderr)) == 1 and words in proc.stderr, proc.stderr
+    shutil.copy(test_fmus["Feedthrough"], tmp_path / "Feedthrough.fmu")
+    strings = write_ssd(tmp_path, "strs", [component("a", "Feedthrough.fmu")], [])
+    proc = rtcosim("run", strings, "--remote", "a=127.0.0.1")
+    assert proc.returncode != 0 and len(_errors(proc.stderr)) == 1 and "String" in proc.stderr, proc.stderr
     port = _free_port()  # nobody listens there
     proc = rtcosim("run", ssd, "--remote", f"g=tcp/127.0.0.1:{port}")
     assert proc.returncode != 0 and "not reached" in proc.stderr and f"127.0.0.1:{port}" in proc.stderr
