@@ -385,3 +385,28 @@ def test_host_spellings_and_the_placement_of_remote_components():
     workers, proxies = place_remote(plan, [0, 2, 1, 2, 0], {"b": "tcp/x:1", "d": "tcp/x:1", "e": "tcp/y:1"})
     assert workers == [0, 2, 1, 2, 3] and proxies == {2: "tcp/x:1", 3: "tcp/y:1"}
     assert place_remote(plan, [0, 0, 0, 0, 0], {}) == ([0, 0, 0, 0, 0], {})
+
+
+LISTEN_CHECK = """
+import json, os, sys, time
+import zenoh
+from io_clients.bridges.zenohbridge import own_sockets, _listening
+from orchestrator.engine.remote import session_config
+before = own_sockets()
+s = zenoh.open(session_config(connect=[sys.argv[1]]))  # what RemoteLink opens
+time.sleep(0.5)
+print(json.dumps(_listening(own_sockets() - before)), flush=True)
+w = zenoh.open(session_config(listen=[sys.argv[2]]))  # and the worker, for contrast
+time.sleep(0.5)
+print(json.dumps(_listening(own_sockets() - before)), flush=True)
+os._exit(0)
+"""
+
+
+def test_the_coordinator_side_listens_on_no_socket():
+    """rtcosim's default for the links to remote workers: connect only, never listen."""
+    worker = f"tcp/127.0.0.1:{_free_port()}"
+    proc = subprocess.run([sys.executable, "-c", LISTEN_CHECK, f"tcp/127.0.0.1:{_free_port()}", worker],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["[]", f'["{worker}"]'], proc.stdout
