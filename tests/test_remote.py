@@ -407,6 +407,6 @@ def test_the_coordinator_side_listens_on_no_socket():
     """rtcosim's default for the links to remote workers: connect only, never listen."""
     worker = f"tcp/127.0.0.1:{_free_port()}"
     proc = subprocess.run([sys.executable, "-c", LISTEN_CHECK, f"tcp/127.0.0.1:{_free_port()}", worker],
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["[]", f'["{worker}"]'], proc.stdout
