@@ -62,6 +62,8 @@ class RunOptions:
     # rate), 'rate', or 'measure' (step every FMU in a throw-away process first: asked for only)
     balance: str = "auto"
     solvers: dict = field(default_factory=dict)  # Model Exchange solver per component ('*': all): 'cvode', 'rk4:h=1e-4'
+    remote: tuple[tuple[str, str], ...] = ()  # (component, host): a remote worker steps it (wins over the SSP's host)
+    remote_zenoh_config: str | None = None  # zenoh json5 file for the links to remote workers (default: rtcosim's)
 
 
 class Observer:
@@ -224,6 +226,8 @@ def run_plan(plan: SystemPlan, options: RunOptions = RunOptions(), *, on_chunk=N
     errors: list[BaseException] = []
     result = None
     prepare_trace(options.fmi_trace, options.fmi_trace_file, plan.components)
+    if not options.workers and (options.remote or any(c.host for c in plan.components)):
+        raise ConfigError(f"{plan.system.file}: components on remote workers need worker processes; drop --workers 0")
     try:
         if _is_main_thread():
             old_term = signal.signal(signal.SIGTERM, _on_sigterm)

@@ -93,13 +93,16 @@ class Engine:
                  forced_f64: np.ndarray | None = None, forced_i64: np.ndarray | None = None,
                  stats: np.ndarray | None = None, on_event=None, logging_on: bool = False,
                  local: set[int] | None = None, group=None, profiles=(), fmi_trace=(), fmi_trace_file=None,
-                 call_watch=None):
+                 call_watch=None, slave_factory=None):
         self.plan = plan
         # call_watch(component index, call, tick) before each FMI call this object makes from
         # Python (instantiate, initialization, terminate, free), call_watch(-1, None, 0) after:
         # a supervisor's watchdog sees which FMU is in which call (the tick loop's own calls
         # are watched in C); index -2: one of this process's FMUs; tick -1: at the end of the run
         self._watch = call_watch or (lambda idx, call, tick: None)
+        # slave_factory(index, comp) -> a Slave-like proxy for this process's component, or None
+        # for the FMU itself (remote workers: engine/remote.py)
+        self._slave_factory = slave_factory
         self._fmi_trace = FmiTraceConfig(fmi_trace, fmi_trace_file)  # components whose FMI calls are traced
         self._profiles = list(profiles)  # (signal name, positions in ticks, values, hold[, force])
         # which components this process instantiates and steps (all, unless a worker)
@@ -246,7 +249,9 @@ class Engine:
                     self._slaves.append(None)
                     continue
                 watch(idx, "Instantiate", 0)
-                self._slaves.append(open_component(comp.fmu, comp.name, description=comp.description,
+                proxy = self._slave_factory(idx, comp) if self._slave_factory else None
+                self._slaves.append(proxy if proxy is not None else
+                                    open_component(comp.fmu, comp.name, description=comp.description,
                                                    logging_on=self._logging_on,
                                                    trace=self._fmi_trace.tracer(comp.name), solver=comp.solver))
                 watch(-1, None, 0)

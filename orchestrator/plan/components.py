@@ -188,4 +188,5 @@ def plan_component(comp: Component, d: FmuDescription, h: float, vars_: dict[str
     solver = choose_solver(comp, d, solvers, where, problems)
     return ComponentPlan(comp.name, comp.source, d, k, comp.worker, _io(comp.name, d, table, "input"),
                          _io(comp.name, d, table, "output"), parameters, tuple(transfers[comp.name]),
-                         tuple(post[comp.name]), parameter_origins=origins, solver=solver)
+                         tuple(post[comp.name]), parameter_origins=origins, solver=solver,
+                         host=getattr(comp, "host", None))

@@ -70,6 +70,7 @@ class ComponentPlan:
     post_transfers: tuple[Transfer, ...] = ()  # into root outputs, after its commit
     parameter_origins: tuple[str, ...] = ()  # where each of ``parameters`` comes from (file:line, --param)
     solver: object = None  # fmi.modelexchange.SolverOptions: run its Model Exchange interface; None: co-simulation
+    host: str | None = None  # a remote worker steps it (zenoh locator, engine/remote.py)
 
 
 @dataclass(frozen=True)

@@ -119,6 +119,7 @@ class Component:
     rate: int | None = None  # rate multiple of the base step (project annotation)
     step_size: float | None = None  # OSP per-component stepSize, seconds
     worker: int | None = None  # worker process index (project annotation)
+    host: str | None = None  # remote worker that steps it: a zenoh locator (project annotation)
     where: str = ""
     implementation: str | None = None  # ssd:Component@implementation: None/'any', 'ModelExchange', 'CoSimulation'
     solver: str | None = None  # rt:Component@solver: a Model Exchange solver ('cvode', 'rk4:h=1e-4', ...)

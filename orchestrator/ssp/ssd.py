@@ -310,10 +310,18 @@ class SsdReader:
                     node.rate = self._rt_int(doc, x, "rate", MIN_RATE, node.rate)
                     node.worker = self._rt_int(doc, x, "worker", MIN_WORKER, node.worker)
                     node.solver = x.get("solver", node.solver)  # checked by the plan (parse_solver)
+                    host = x.get("host")
+                    if host is not None:
+                        if host.strip():
+                            node.host = host.strip()
+                        else:
+                            self.problems.add(doc.at(x), "rt:Component@host", "is empty",
+                                              "give the remote worker's zenoh locator, e.g. tcp/10.0.0.2:7447")
                     for a in x.attrib:
-                        if a not in ("rate", "worker", "solver"):
+                        if a not in ("rate", "worker", "solver", "host"):
                             self.problems.add(doc.at(x), f"rt:Component@{a}", "is not a known attribute",
-                                              "use rate=\"N\", worker=\"N\" and/or solver=\"cvode|rk4:h=..|euler:h=..\"")
+                                              "use rate=\"N\", worker=\"N\", solver=\"cvode|rk4:h=..|euler:h=..\" "
+                                              "and/or host=\"LOCATOR\"")
             elif atype in OSP_ANNOTATION_TYPES:
                 step = read_step_size_hint(doc, ann, self.problems)
                 if step is not None:

@@ -52,6 +52,7 @@ class Node:
     source_display: str = ""
     rate: int | None = None
     worker: int | None = None
+    host: str | None = None  # remote worker's zenoh locator (project annotation)
     step_size: float | None = None
     implementation: str | None = None
     solver: str | None = None
