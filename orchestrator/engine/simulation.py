@@ -248,10 +248,13 @@ class Engine:
                 if idx not in self.local:
                     self._slaves.append(None)
                     continue
-                watch(idx, "Instantiate", 0)
+                # a remote proxy times its own requests (it reports a lost worker by host)
                 proxy = self._slave_factory(idx, comp) if self._slave_factory else None
-                self._slaves.append(proxy if proxy is not None else
-                                    open_component(comp.fmu, comp.name, description=comp.description,
+                if proxy is not None:
+                    self._slaves.append(proxy)
+                    continue
+                watch(idx, "Instantiate", 0)
+                self._slaves.append(open_component(comp.fmu, comp.name, description=comp.description,
                                                    logging_on=self._logging_on,
                                                    trace=self._fmi_trace.tracer(comp.name), solver=comp.solver))
                 watch(-1, None, 0)

@@ -229,6 +229,7 @@ class _Child:
     stopped_since: int | None = None  # monotonic ns since it is stopped (SIGSTOP), None: running
     frozen: bool = False  # killed after staying stopped past the watchdog
     components: tuple = ()  # names of the FMUs it steps
+    collateral: bool = False  # killed by the supervisor while stopping the others
 
     @property
     def died(self) -> bool:
@@ -551,6 +552,7 @@ def _reap_all(children, grace: float) -> None:
         time.sleep(0.005)
     for c in children:
         if c.status is None:
+            c.collateral = True  # killed by us after another worker failed: not the cause
             try:
                 os.kill(c.pid, signal.SIGKILL)
             except ProcessLookupError:
@@ -661,8 +663,10 @@ def _last_safe(block, n_workers, db) -> int:
 def _outcome(plan, children, block, watchdog_s):
     """(RunEnd or None, exception or None) from the workers' exits and reports."""
     w0 = children[0].report or {}
-    for c in children:  # deaths and hangs first: the FMU in the call, the call and the time are named
-        if not (c.died or c.hung):
+    # deaths and hangs first, the cause before the workers stopped because of it: the FMU in
+    # the call, the call and the time are named
+    for c in sorted(children, key=lambda c: (not c.hung and not c.frozen, c.collateral, c.worker)):
+        if not (c.died or c.hung) or (c.collateral and not c.hung):
             continue
         st = c.status
         what, call = _in_call(plan, block, c)
