@@ -15,6 +15,8 @@ What it offers:
   ``ScenarioCheck``; scenarios: ``load_scenario``; inputs from a CSV file (FMPy's
   convention, for ``rtcosim run Model.fmu --input``): ``read_input_csv``;
 * building the bundled FMUs and SSP archives: ``build_tree``;
+* units (``orchestrator.units``, the one units machinery): ``convert_between`` (the
+  factor and offset between two unit names, UnitError otherwise), ``known_unit``;
 * TeimOrbit/JSON data files: ``read_file``, ``write_file``, ``check_document``, ``quantity``,
   ``table_si``, ``json_schema_text``, ``write_json_schema``;
 * output files (``orchestrator.outputs``: only over a regular file or nothing, atomically;
@@ -49,6 +51,7 @@ if TYPE_CHECKING:  # the names below, for type checkers and readers; loaded lazi
     from orchestrator.run import (Observer, RunOptions, RunResult, ScenarioCheck, catalog_of, check_run_outputs,
                                   load_plan, run_plan, run_system)
     from orchestrator.ssp import open_system
+    from orchestrator.units import UnitError, convert_between, known_unit
 
 _ERRORS = ["BuildError", "ConfigError", "FmuCallError", "FmuError", "FmuLoadError", "ObserverError", "RtcosimError",
            "RtdbError", "RunErrors", "SimulationError", "ValidationError"]
@@ -67,6 +70,7 @@ _LAZY = {
     "read_file": "dataaccess", "write_file": "dataaccess", "json_schema_text": "dataaccess",
     "check_document": "checks",
     "quantity": "units", "table_si": "units",
+    "convert_between": "unitsbase", "known_unit": "unitsbase", "UnitError": "unitsbase",
     "OutputError": "outputs", "check_target": "outputs", "write_atomic": "outputs", "AtomicOutput": "outputs",
     "check_distinct": "outputs", "check_input_file": "outputs", "read_input_bytes": "outputs",
     "check_run_outputs": "run",
@@ -100,6 +104,8 @@ def _module(key: str):
         from orchestrator.dataaccess import checks as m
     elif key == "units":
         from orchestrator.dataaccess import units as m
+    elif key == "unitsbase":
+        from orchestrator import units as m
     elif key == "outputs":
         from orchestrator import outputs as m
     else:  # pragma: no cover - _LAZY names only the keys above

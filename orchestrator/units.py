@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from orchestrator.errors import ConfigError
 
 __all__ = ["BASE_UNITS", "Unit", "UnitError", "BUILTIN", "conversion", "same_dimension", "compose", "unit_terms",
-           "parse_unit"]
+           "parse_unit", "convert_between", "known_unit"]
 
 #: The SI base units (and the radian) a unit's exponents refer to, in this order.
 BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
@@ -251,3 +251,29 @@ def parse_unit(name: str | None, lookup: Callable[[str], Unit | None]) -> Unit |
         return None
     units = [(lookup(a), e) for a, e in terms]
     return compose(units, name)  # type: ignore[arg-type]
+
+
+def convert_between(src: str, dst: str, units: Iterable[Unit] = ()) -> tuple[float, float]:
+    """(factor, offset) with value_dst = value_src * factor + offset, for two unit *names*
+    (``'km/h'`` -> ``'m/s'``), looked up in ``units`` (a system's own definitions) and then
+    :data:`BUILTIN`, products of known units allowed (:func:`parse_unit`). UnitError (one
+    sentence) for an unknown unit or different dimensions."""
+    own = {u.name: u for u in units}
+
+    def lookup(name: str) -> Unit | None:
+        return own.get(name) or BUILTIN.get(name)
+
+    found = []
+    for name in (src, dst):
+        u = parse_unit(name, lookup)
+        if u is None:
+            raise UnitError(f"unit {name!r} is unknown (known: SI units, their prefixes and products such as "
+                            "'km/h', 'N*m', 'm/s^2')")
+        found.append(u)
+    return conversion(found[0], found[1])
+
+
+def known_unit(name: str, units: Iterable[Unit] = ()) -> bool:
+    """Whether :func:`convert_between` knows the unit ``name``."""
+    own = {u.name: u for u in units}
+    return parse_unit(name, lambda n: own.get(n) or BUILTIN.get(n)) is not None

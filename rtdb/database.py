@@ -346,6 +346,104 @@ class Database:
     def release(self, name: str) -> None:
         self._enqueue(L.RELEASE, self._published(name), 0)
 
+    def report_stale(self, name: str, stale: bool = True) -> None:
+        """Say that the input ``name`` (which this client drives) went stale (no fresh
+        value within its timeout) or, with ``stale=False``, fresh again. The engine logs
+        it as a ``stale``/``fresh`` event with the tick of the next boundary; it changes
+        no value."""
+        self._enqueue(L.STALE if stale else L.FRESH, self._published(name), 0)
+
+    # ---- client status (the clients section, see rtdb.layout) --------------------------------------
+    def _client_slots(self) -> list[tuple[np.ndarray, int]]:
+        h = self._live()
+        off, n, size = int(h["clients_off"]), int(h["client_slots"]), int(h["client_slot_size"])
+        if not off or not n:
+            return []
+        return [(np.ndarray((), L.CLIENT_HEAD, self._mm, off + i * size), off + i * size) for i in range(n)]
+
+    def publish_status(self, kind: str, data: dict) -> None:
+        """Publish this process's status of ``kind`` (e.g. "io") as JSON, replacing the last
+        one; readers see it with ``client_status``. RtdbError when the section is full or
+        ``data`` does not fit a slot. ``clear_status(kind)`` takes it back."""
+        import json
+
+        blob = json.dumps(data, separators=(",", ":")).encode("utf-8")
+        slots = self._client_slots()
+        if not slots:
+            raise RtdbError(f"system '{self.name}': its database has no client status section (an older rtcosim "
+                            "made it); use the same rtcosim version as the run")
+        size = int(self.header["client_slot_size"]) - L.CLIENT_HEAD.itemsize
+        if len(blob) > size:
+            raise RtdbError(f"system '{self.name}': a status of {len(blob)} bytes does not fit a slot of {size}")
+        key, pid = kind.encode()[:16], os.getpid()
+        head, base = self._own_slot(slots, key, pid)
+        head["seq"] = int(head["seq"]) + 1  # odd: being written
+        self._mm[base + L.CLIENT_HEAD.itemsize:base + L.CLIENT_HEAD.itemsize + len(blob)] = blob
+        head["len"], head["updated_ns"] = len(blob), time.time_ns()
+        head["seq"] = int(head["seq"]) + 1
+
+    def _own_slot(self, slots, key: bytes, pid: int):
+        for head, base in slots:
+            if int(head["pid"]) == pid and head["kind"].item() == key:
+                return head, base
+        fcntl.flock(self._fd, fcntl.LOCK_EX)
+        try:
+            for head, base in slots:
+                p = int(head["pid"])
+                if p == 0 or (p != pid and not process_alive(p)):
+                    head["seq"] = int(head["seq"]) | 1  # nobody reads a slot being claimed
+                    head["pid"], head["kind"], head["len"] = pid, key, 0
+                    head["seq"] = int(head["seq"]) + 1
+                    return head, base
+        finally:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+        raise RtdbError(f"system '{self.name}': all {len(slots)} client status slots are taken; stop a client")
+
+    def clear_status(self, kind: str) -> None:
+        """Take back this process's status of ``kind`` (safe when there is none)."""
+        if self._closed:
+            return
+        key, pid = kind.encode()[:16], os.getpid()
+        for head, _ in self._client_slots():
+            if int(head["pid"]) == pid and head["kind"].item() == key:
+                head["seq"] = int(head["seq"]) | 1
+                head["len"] = 0
+                head["pid"] = 0
+                head["seq"] = int(head["seq"]) + 1
+
+    def client_status(self, kind: str | None = None) -> list[dict]:
+        """The status every live client published (of ``kind``, or all), each a dict of its
+        JSON with ``pid``, ``kind`` and ``updated`` (UNIX time) added; oldest pid first."""
+        import json
+
+        out = []
+        for head, base in self._client_slots():
+            pid = int(head["pid"])
+            if not pid or (kind is not None and head["kind"].item() != kind.encode()[:16]) or not process_alive(pid):
+                continue
+            for _ in range(100):
+                s1 = int(head["seq"])
+                if s1 & 1:
+                    time.sleep(0.0001)
+                    continue
+                n = int(head["len"])
+                blob = bytes(self._mm[base + L.CLIENT_HEAD.itemsize:base + L.CLIENT_HEAD.itemsize + max(0, n)])
+                k, updated, pid2 = head["kind"].item().decode(errors="replace"), int(head["updated_ns"]), \
+                    int(head["pid"])
+                if int(head["seq"]) == s1:
+                    break
+            else:
+                continue
+            if pid2 != pid or n <= 0:
+                continue
+            try:
+                data = json.loads(blob)
+            except ValueError:
+                continue
+            if isinstance(data, dict):
+                out.append({**data, "pid": pid, "kind": k, "updated": updated / 1e9})
+        return sorted(out, key=lambda d: d["pid"])
+
     def _forced_now(self, sig: SignalInfo) -> bool:
         return bool((self.forced_f64 if sig.store == STORE_F64 else self.forced_i64)[sig.slot])
 
@@ -418,8 +516,8 @@ class Database:
                 out.append((kind, None, value))
                 continue
             sig = self._slots.get((int(e["store"]), int(e["slot"])))
-            if sig is not None and kind in (L.WRITE, L.OVERRIDE, L.RELEASE):
-                out.append((kind, sig, None if kind == L.RELEASE else word_value(sig, raw)))
+            if sig is not None and kind in L.SIGNAL_KINDS:
+                out.append((kind, sig, None if kind in (L.RELEASE, *L.NOTE_KINDS) else word_value(sig, raw)))
             else:
                 h["queue_dropped"] = int(h["queue_dropped"]) + 1  # an entry no client could have made
         return out
@@ -457,7 +555,7 @@ class Database:
             sig = self._slots.get((int(e["store"]), int(e["slot"])))
             if sig is None:
                 continue
-            value = None if kind == L.RELEASE else word_value(sig, raw)
+            value = None if kind in (L.RELEASE, *L.NOTE_KINDS) else word_value(sig, raw)
             out.append(Event(int(e["tick"]), sig.name, value, name))
         return out
 
@@ -547,6 +645,7 @@ def _init_header(mm, offs: dict, blob: bytes, *, n_f64: int, n_i64: int, n_stats
             h[k] = v
     h["catalog_len"] = len(blob)
     h["queue_cap"], h["event_cap"], h["history_cap"] = L.QUEUE_CAP, L.EVENT_CAP, history_cap
+    h["client_slots"], h["client_slot_size"] = L.CLIENT_SLOTS, L.CLIENT_SLOT_SIZE
     h["snap_tick"] = -1
     h["n_end"] = -1 if n_end is None else n_end
     h["rtf"] = 1.0

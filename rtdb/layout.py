@@ -17,6 +17,9 @@ One file per running system, ``/dev/shm/rtcosim-<uid>/rtcosim.<name>``, mode 060
     stats         STATS rows: row 0 the tick turnaround, row 1+i component i's step cost
     history       HISTORY rows, a ring: every published tick as (tick, f64 values, i64 values),
                   so a recorder in another process gets every tick, not only the latest
+    clients       CLIENT_SLOTS slots of CLIENT_SLOT_SIZE bytes where clients publish their status
+                  (the I/O bridges' endpoint counters, for `rtcosim io status` and the GUI):
+                  CLIENT_HEAD (pid, seq, len, updated_ns, kind) then ``len`` bytes of UTF-8 JSON
 
 Every section starts on a 64-byte boundary. All integers are little-endian. A client
 checks ``magic`` and ``layout_version`` before it reads anything else.
@@ -25,6 +28,12 @@ History protocol: the engine writes row ``k % history_cap`` and then sets
 ``history_head = k + 1``. A reader that wants row k copies it and checks that
 ``history_head - history_cap <= k`` still holds afterwards (else the row was
 overwritten while it read: lost, and counted by the reader).
+
+Client status protocol: a client claims a free slot (pid 0, or a pid no longer alive)
+under the file's flock by writing its pid there; it alone writes that slot afterwards,
+under a seqlock of its own (``seq`` odd while it writes, even again after), and gives
+it back (pid 0) when it ends. Readers copy the payload between two reads of ``seq``. A
+database made before this section existed has ``clients_off`` 0: no status there.
 
 Snapshot protocol (seqlock): the engine makes ``seq`` odd, copies the working store
 and the forced flags into the snapshot, sets ``snap_tick``/``snap_time`` and makes ``seq`` even again. A
@@ -48,9 +57,13 @@ STATE_NAMES = ["created", "initializing", "running", "paused", "stopped", "faile
 
 # queue/event kinds: signal writes (store, slot name the signal) and run control
 # (store = slot = -1; value: STEP's tick count, RTF's factor as float64 bits)
-WRITE, OVERRIDE, RELEASE, PAUSE, RESUME, STEP, STOP, RTF, REFUSED = 1, 2, 3, 4, 5, 6, 7, 8, 9
+# STALE/FRESH: a client (an I/O bridge) says an input it drives went stale / fresh again;
+# the engine only logs them, with the tick they were seen at (value: none)
+WRITE, OVERRIDE, RELEASE, PAUSE, RESUME, STEP, STOP, RTF, REFUSED, STALE, FRESH = 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
 KIND_NAMES = {WRITE: "write", OVERRIDE: "override", RELEASE: "release", PAUSE: "pause", RESUME: "resume",
-              STEP: "step", STOP: "stop", RTF: "rtf", REFUSED: "refused"}
+              STEP: "step", STOP: "stop", RTF: "rtf", REFUSED: "refused", STALE: "stale", FRESH: "fresh"}
+SIGNAL_KINDS = (WRITE, OVERRIDE, RELEASE, STALE, FRESH)  # queue entries that name a signal
+NOTE_KINDS = (STALE, FRESH)  # logged only: they change no value
 CONTROL_KINDS = (PAUSE, RESUME, STEP, STOP, RTF)
 KIND_CODES = {name: code for code, name in KIND_NAMES.items()}
 
@@ -72,6 +85,7 @@ HEADER = np.dtype([
     ("deadline_misses", "<i8"), ("period_ns", "<i8"), ("ticks_done", "<i8"), ("n_end", "<i8"),
     ("queue_dropped", "<i8"), ("rtf", "<f8"), ("realtime", "<i4"), ("_pad5", "S12"),
     ("history_off", "<i8"), ("history_cap", "<i8"), ("history_head", "<u8"), ("_pad6", "S40"),
+    ("clients_off", "<i8"), ("client_slots", "<i8"), ("client_slot_size", "<i8"), ("_pad7", "S40"),
 ])
 if HEADER.itemsize > HEADER_SIZE:  # a layout edit that breaks the format must fail at import
     raise ImportError(f"rtdb.layout: header of {HEADER.itemsize} bytes exceeds {HEADER_SIZE}")
@@ -83,6 +97,12 @@ EVENT_ENTRY = np.dtype([("tick", "<i8"), ("kind", "<i4"), ("store", "<i4"), ("sl
 # dtype (it imports nothing above it) and the engine's loader checks the two match at load.
 STATS_ROW = np.dtype([("count", "<i8"), ("last", "<i8"), ("min", "<i8"), ("max", "<i8"), ("sum", "<i8"),
                       ("misses", "<i8"), ("_pad", "<i8", 2), ("hist", "<i8", HIST_BINS)])
+
+
+CLIENT_SLOTS = 16
+CLIENT_SLOT_SIZE = 16384
+CLIENT_HEAD = np.dtype([("pid", "<i8"), ("seq", "<u8"), ("len", "<i8"), ("updated_ns", "<i8"), ("kind", "S16"),
+                        ("_pad", "S16")])  # 64 bytes, then the payload
 
 
 def align(n: int) -> int:
@@ -119,6 +139,7 @@ def plan_layout(n_f64: int, n_i64: int, n_stats: int, catalog_len: int, history_
     take("events_off", EVENT_ENTRY.itemsize * EVENT_CAP)
     take("stats_off", STATS_ROW.itemsize * max(1, n_stats))
     take("history_off", 8 * history_row_words(n_f64, n_i64) * history_cap)
+    take("clients_off", CLIENT_SLOTS * CLIENT_SLOT_SIZE)
     out["total_size"] = off
     return out
 

@@ -14,8 +14,11 @@ import os
 import shutil
 import socket
 import struct
+import subprocess
+import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pytest
 
@@ -23,6 +26,8 @@ import rtdb
 from io_clients.bridges import Bridge, BridgeError, MappingError, load_mapping, read_status
 from tests.test_cli import component, rtcosim, write_ssd
 from tests.test_run_control import _start, _wait
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _system(tmp_path, test_fmus, name, *, h=0.001):
@@ -326,6 +331,15 @@ def test_stale_default_writes_its_value_once_and_hold_does_nothing(tmp_path, liv
         assert _wait(lambda: db.snapshot()["i.u"] == 0.5)
         assert "i.u" not in st.stale_now
         tx.close()
+        # every transition is an event in the RTDB, at a tick boundary, in order
+        assert _wait(lambda: len([e for e in db.events() if e.kind == "fresh"]) == 2)
+        notes = [(e.kind, e.name) for e in db.events() if e.kind in ("stale", "fresh")]
+        assert sorted(notes[:2]) == [("stale", "g.k"), ("stale", "i.u")] and sorted(notes[2:]) == [("fresh", "g.k"), ("fresh", "i.u")]
+        first = {}
+        for e in db.events():
+            first.setdefault((e.kind, e.name), e.tick)
+        # stale 0.2 s (wall clock) after the first packet: in real time at 1 ms ticks, about 200 ticks later
+        assert first[("stale", "i.u")] - first[("write", "i.u")] >= 150
 
 
 def test_stale_stop_stops_the_run_from_the_io_command(tmp_path, live):
@@ -342,7 +356,7 @@ def test_stale_stop_stops_the_run_from_the_io_command(tmp_path, live):
     assert "stale 1" in r.stderr
     stdout, stderr = proc.communicate(timeout=30)
     assert proc.returncode == 0 and "stopped by a client" in stdout, stderr
-    assert [e.kind for e in db.events()] == ["stop"]
+    assert [(e.kind, e.name) for e in db.events()] == [("stale", "i.u"), ("stop", None)]
 
 
 # ---- the CLI ---------------------------------------------------------------------------------------------------
@@ -614,7 +628,7 @@ def test_the_input_queue_drops_its_oldest_entries_and_counts_them():
     assert (a.dropped, b.dropped) == (2, 0) and len(q) == 0
 
 
-def test_status_file_is_private_atomic_and_removed_with_the_bridge(tmp_path, live):
+def test_status_lives_in_the_rtdb_and_goes_with_the_bridge(tmp_path, live):
     proc, db, name = live()  # as fast as possible: outputs follow the ticks, not the wall clock
     listener, port = _udp_listener()
     path = _mapping(tmp_path, f"""\
@@ -627,12 +641,12 @@ def test_status_file_is_private_atomic_and_removed_with_the_bridge(tmp_path, liv
     with Bridge(db, load_mapping(str(path))) as bridge:
         bridge.start()
         assert _wait(lambda: read_status(name))
-        files = [f for f in os.listdir(os.environ.get("XDG_RUNTIME_DIR") or "/dev/shm")
-                 if f.startswith(f"rtcosim-io.{name}.")]
-        assert files == [f"rtcosim-io.{name}.{os.getpid()}.json"]
-        from io_clients.bridges.status import runtime_dir
-
-        assert os.stat(os.path.join(runtime_dir(), files[0])).st_mode & 0o777 == 0o600
+        # in the RTDB's client section, read by another attachment (as the GUI and `io status` do)
+        with rtdb.attach(name) as other:
+            (st,) = other.client_status("io")
+        assert st["pid"] == os.getpid() and st["mapping"] == str(path) and st["system"] == name
+        assert not [f for f in os.listdir(os.environ.get("XDG_RUNTIME_DIR") or "/dev/shm")
+                    if f.startswith(f"rtcosim-io.{name}.")]  # no side file
         got = [struct.unpack("<qd", listener.recv(100)) for _ in range(5)]
         for tick, y in got:
             assert y == pytest.approx(2.0 * (tick - 1) * 0.001, abs=1e-9)
@@ -641,11 +655,28 @@ def test_status_file_is_private_atomic_and_removed_with_the_bridge(tmp_path, liv
         st = read_status(name)[0]
         assert st["endpoints"][0]["rates_hz"] == [1.0] and st["state"] == "running"
     assert not read_status(name)
-    assert not [f for f in os.listdir(runtime_dir()) if f.startswith(f"rtcosim-io.{name}.")]
     listener.close()
 
 
-def test_run_with_io_whose_mapping_does_not_fit_the_system_stops_the_run(tmp_path, test_fmus):
+def test_client_status_slots_are_claimed_replaced_and_given_back(tmp_path, live):
+    proc, db, name = live()
+    with rtdb.attach(name) as a, rtdb.attach(name) as b:
+        a.publish_status("io", {"n": 1})
+        a.publish_status("io", {"n": 2})  # replaces, in the same slot
+        a.publish_status("gui", {"x": "y"})
+        assert [(s["kind"], s.get("n")) for s in b.client_status()] == [("io", 2), ("gui", None)]
+        assert [s["n"] for s in b.client_status("io")] == [2]
+        with pytest.raises(rtdb.RtdbError, match="does not fit"):
+            a.publish_status("io", {"big": "x" * 20000})
+        assert [s["n"] for s in b.client_status("io")] == [2]  # the last good one stays
+        a.clear_status("io")
+        a.clear_status("io")  # safe twice
+        assert [s["kind"] for s in b.client_status()] == ["gui"]
+        a.clear_status("gui")
+        assert b.client_status() == []
+
+
+def test_run_with_io_whose_mapping_does_not_fit_the_system_does_not_start(tmp_path, test_fmus):
     ssd = _system(tmp_path, test_fmus, "iobad")
     path = _mapping(tmp_path, """\
         endpoints:
@@ -655,9 +686,9 @@ def test_run_with_io_whose_mapping_does_not_fit_the_system_stops_the_run(tmp_pat
         """)
     r = rtcosim("run", ssd, "--stop-time", "none", "--realtime", "--io", path, "--name",
                 f"iobad-{os.getpid()}-{time.monotonic_ns() % 10**6}")
-    assert r.returncode == 0, r.stderr  # stopped by its bridges, cleanly
+    assert r.returncode == 2, r.stderr  # checked against the system's catalog before the run starts
     assert f"error: {path}:4: mappings[0]: an input route cannot set 'g.y'" in r.stderr
-    assert "stopped by a client" in r.stdout
+    assert "ran " not in r.stdout and "Traceback" not in r.stderr
     bad = _mapping(tmp_path, "endpoints: {}\nmappings: [{signal: g.y}]\n", "worse.yaml")
     r = rtcosim("run", ssd, "--stop-time", "none", "--io", bad)
     assert r.returncode == 2 and f"error: {bad}:2: mappings[0].endpoint: Field required; add it" in r.stderr
@@ -759,3 +790,140 @@ def test_zenoh_bundle_publishes_one_sample_per_tick_with_every_output(tmp_path, 
     with pytest.raises(MappingError) as exc:
         load_mapping(str(bad))
     assert exc.value.problems[0].startswith(f"{bad}:1: endpoints.viz.bundle: 'a//b' is not a zenoh key expression")
+
+
+# ---- units, and the mapping named in the SSD -----------------------------------------------------------------
+UNIT_SSD = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="{name}">
+  <ssd:System name="{name}">
+    <ssd:Connectors>
+      <ssd:Connector name="speed" kind="input"><ssc:Real unit="m/s"/></ssd:Connector>
+      <ssd:Connector name="temp" kind="input"><ssc:Real unit="K"/></ssd:Connector>
+      <ssd:Connector name="dist" kind="output"><ssc:Real unit="m"/></ssd:Connector>
+    </ssd:Connectors>
+    <ssd:Elements>
+      <ssd:Component name="i" source="Integrator.fmu"><ssd:Connectors>
+        <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+        <ssd:Connector name="x" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors></ssd:Component>
+      <ssd:Component name="g" source="Gain.fmu"><ssd:Connectors>
+        <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+        <ssd:Connector name="y" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors></ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startConnector="speed" endElement="i" endConnector="u"/>
+      <ssd:Connection startConnector="temp" endElement="g" endConnector="u"/>
+      <ssd:Connection startElement="i" startConnector="x" endConnector="dist"/>
+    </ssd:Connections>
+    <ssd:Annotations><ssc:Annotation type="org.rtcosim">
+      <rt:Simulation xmlns:rt="urn:rtcosim:ssp:1" baseStep="0.001"/>{io}</ssc:Annotation></ssd:Annotations>
+  </ssd:System>
+  <ssd:Units>
+    <ssc:Unit name="m/s"><ssc:BaseUnit m="1" s="-1"/></ssc:Unit>
+    <ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>
+    <ssc:Unit name="K"><ssc:BaseUnit K="1"/></ssc:Unit>
+  </ssd:Units>
+  <ssd:DefaultExperiment startTime="0" stopTime="1"/>
+</ssd:SystemStructureDescription>
+"""
+
+
+def _unit_system(tmp_path, test_fmus, io=""):
+    for fmu in ("Integrator", "Gain"):
+        shutil.copy(test_fmus[fmu], tmp_path / f"{fmu}.fmu")
+    path = tmp_path / "units.ssd"
+    path.write_text(UNIT_SSD.format(name="iounits", io=io))
+    return path
+
+
+UNIT_MAPPING = """\
+    endpoints:
+      plat: {{type: udp, bind: "127.0.0.1:0", receive: {{fields: {{v: d, t: d}}}},
+             send_to: "127.0.0.1:{port}", send: {{fields: {{tick: q, d: d}}}}}}
+    mappings:
+      - {{signal: speed, endpoint: plat, direction: in, field: v, unit: km/h}}
+      - {{signal: temp, endpoint: plat, direction: in, field: t, unit: degC, scale: 0.5}}
+      - {{signal: "@tick", endpoint: plat, direction: out, field: tick}}
+      - {{signal: dist, endpoint: plat, direction: out, field: d, unit: mm}}
+    """
+
+
+def test_units_on_the_wire_are_converted_into_the_signals_units(tmp_path, test_fmus):
+    ssd = _unit_system(tmp_path, test_fmus)
+    proc, db, name = _start(ssd, "--stop-time", "none", "--realtime")
+    listener, port = _udp_listener()
+    try:
+        path = _mapping(tmp_path, UNIT_MAPPING.format(port=port))
+        with Bridge(db, load_mapping(str(path))) as bridge:
+            bridge.start()
+            tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            # 72 km/h = 72 / 3.6 = 20 m/s; raw 50 * scale 0.5 = 25 degC = 298.15 K
+            tx.sendto(struct.pack("<dd", 72.0, 50.0), bridge.endpoints["plat"].address)
+            assert _wait(lambda: db.snapshot()["speed"] != 0.0)
+            snap = db.snapshot()
+            assert snap["speed"] == pytest.approx(20.0, rel=1e-12)
+            assert snap["temp"] == pytest.approx(298.15, rel=1e-12)
+            # dist (m) goes out in mm: 1000 times the RTDB value of the tick the datagram names
+            time.sleep(0.2)
+            for _ in range(50):
+                tick, d_mm = struct.unpack("<qd", listener.recv(100))
+            x_m = d_mm / 1000.0
+            # the integrator's x grows by 20 m/s * 1 ms per tick once the speed is set
+            assert x_m > 0 and x_m == pytest.approx(round(x_m / 0.02) * 0.02, abs=1e-9)
+            assert x_m <= db.snapshot()["dist"]
+            tx.close()
+    finally:
+        listener.close()
+        db.stop()
+        proc.communicate(timeout=30)
+
+
+def test_a_unit_of_another_dimension_is_a_one_line_error_before_the_run(tmp_path, test_fmus):
+    ssd = _unit_system(tmp_path, test_fmus)
+    bad = _mapping(tmp_path, """\
+        endpoints:
+          plat: {type: udp, bind: "127.0.0.1:0", receive: {fields: {v: d}}}
+        mappings:
+          - {signal: speed, endpoint: plat, direction: in, field: v,
+             unit: N}
+          - {signal: temp, endpoint: plat, direction: in, field: v, unit: furlongs}
+        """)
+    r = rtcosim("io", "check", bad)  # the unknown unit is the file's own problem
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [
+        f"error: {bad}:6: mappings[1]: unit 'furlongs' is unknown; give an SI unit, a common one (km/h, rpm, deg, "
+        "bar) or a product of them (N*m)"]
+    bad.write_text(bad.read_text().replace("furlongs", "K"))
+    r = rtcosim("run", ssd, "--stop-time", "none", "--io", bad, "--name", f"iounits-{os.getpid()}")
+    assert r.returncode == 2 and "ran " not in r.stdout and "Traceback" not in r.stderr
+    (line,) = [x for x in r.stderr.splitlines() if x.startswith("error:")]
+    assert line.startswith(f"error: {bad}:5: mappings[0]: unit 'N' does not fit 'speed' [m/s]: ")
+    assert "different dimensions" in line
+
+
+def test_the_mapping_named_in_the_ssd_annotation_runs_and_io_overrides_it(tmp_path, test_fmus):
+    listener, port = _udp_listener()
+    _mapping(tmp_path, UNIT_MAPPING.format(port=port), "bench.yaml")
+    ssd = _unit_system(tmp_path, test_fmus, io='<rt:IO xmlns:rt="urn:rtcosim:ssp:1" mapping="bench.yaml"/>')
+    name = f"iossd-{os.getpid()}"
+    proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "run", str(ssd), "--stop-time", "0.5",
+                             "--realtime", "--name", name], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        listener.settimeout(20)
+        tick, _ = struct.unpack("<qd", listener.recv(100))  # the annotation's bridges send
+        assert tick >= 0
+    finally:
+        out, err = proc.communicate(timeout=60)
+        listener.close()
+    assert proc.returncode == 0, err
+    assert "bridges of" in err and "bench.yaml" in err
+    # --io wins over the annotation: a file with a problem of its own shows that it is the one read
+    other = _mapping(tmp_path, "endpoints: {}\nmappings: [{signal: speed}]\n", "other.yaml")
+    r = rtcosim("run", ssd, "--stop-time", "0.1", "--io", other)
+    assert r.returncode == 2 and f"error: {other}:2: mappings[0].endpoint: Field required; add it" in r.stderr
+    # a missing file named by the annotation: one line naming the SSD element
+    ssd.write_text(ssd.read_text().replace('mapping="bench.yaml"', 'mapping="nope.yaml"'))
+    r = rtcosim("run", ssd, "--stop-time", "0.1")
+    (line,) = [x for x in r.stderr.splitlines() if x.startswith("error:")]
+    assert r.returncode == 2 and "rt:IO@mapping" in line and "'nope.yaml' is not a file" in line

@@ -11,9 +11,12 @@ models, unknown keys refused); every problem is reported at once, one line each,
   base step, units agree) and gives the routes the runtime uses.
 
 Values: ``physical = raw * scale + offset`` where ``raw`` is the endpoint's field and
-``physical`` is in the route's ``unit``. A route's unit must be the signal's own unit
-(or be left out): state any other conversion with scale/offset (the orchestrator's
-units machinery is not part of the clients' API yet).
+``physical`` is in the route's ``unit``; the RTDB holds the signal's value, ``physical``
+converted from ``unit`` to the signal's own unit by the project's units machinery
+(orchestrator.units through orchestrator.api: ``unit: km/h`` into a signal in m/s
+divides by 3.6; degC into K adds 273.15). Left out, ``unit`` is the signal's. An
+unknown unit is a problem of the file; one of another dimension than the signal's a
+problem against the system. A stale ``value`` is the signal's value, in its own unit.
 """
 from __future__ import annotations
 

@@ -17,7 +17,7 @@ log = logging.getLogger("rtcosim.io")
 
 
 class EndpointStats:
-    """Counters of one endpoint (read by the status file)."""
+    """Counters of one endpoint (published into the RTDB by the bridge's status)."""
 
     def __init__(self, name: str, kind: str):
         self.name, self.kind = name, kind
@@ -29,6 +29,8 @@ class EndpointStats:
         self.info: dict = {}
         self.stale_now: set[str] = set()
         self._lock = threading.Lock()
+        self._mark: tuple[float, int, int] | None = None  # (time, rx, tx) the measured rates start from
+        self.rx_hz = self.tx_hz = 0.0
 
     def bad_packet(self, why: str) -> None:
         with self._lock:
@@ -38,12 +40,24 @@ class EndpointStats:
         if n <= 10 or n % 1000 == 0:  # logged, but a flood does not flood the log
             log.warning("io endpoint '%s': bad packet #%d: %s", self.name, n, why)
 
+    def _measure(self, now: float) -> None:
+        """Packets per second in and out, over the last second or more."""
+        if self._mark is None:
+            self._mark = (now, self.rx, self.tx)
+            return
+        t0, rx0, tx0 = self._mark
+        if now - t0 >= 1.0:
+            self.rx_hz, self.tx_hz = (self.rx - rx0) / (now - t0), (self.tx - tx0) / (now - t0)
+            self._mark = (now, self.rx, self.tx)
+
     def as_dict(self, now: float, base_step: float) -> dict:
+        self._measure(now)
         age = None if self.last_rx is None else round(now - self.last_rx, 6)
         return {"name": self.name, "type": self.kind, "rx": self.rx, "tx": self.tx, "bad": self.bad,
                 "dropped": self.dropped, "refused": self.refused, "tx_dropped": self.tx_dropped,
                 "stale_count": self.stale, "stale": sorted(self.stale_now), "last_rx_age": age,
                 "last_tx_age": None if self.last_tx is None else round(now - self.last_tx, 6),
+                "rx_hz": round(self.rx_hz, 3), "tx_hz": round(self.tx_hz, 3),
                 "rates_hz": sorted({round(1.0 / (k * base_step), 6) for k in self.rate_ticks}),
                 "last_bad": self.last_bad, **self.info}
 

@@ -19,6 +19,14 @@ def load_mapping(path: str) -> Bench:
             text = fh.read()
     except OSError as exc:
         raise BridgeError(f"{path}: cannot read the mapping file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise BridgeError(f"{path}: the mapping file is not UTF-8 text; save it as YAML or JSON") from None
+    return parse_mapping(text, path)
+
+
+def parse_mapping(text: str, path: str) -> Bench:
+    """``load_mapping`` of a text that is (or will be saved as) the file ``path``: lines
+    and relative paths (DBC files) refer to it. The GUI checks an edited mapping so."""
     data, lines = _compose(text, path)
     if not isinstance(data, dict):
         raise MappingError([f"{path}:1: the mapping file must be a mapping with 'endpoints' and 'mappings'"])
@@ -72,6 +80,12 @@ def _check_file(bench: Bench) -> list[str]:
         if m.stale is not None and m.direction == "out":
             problems.append(f"{bench.line('mappings', i, 'stale')}: mappings[{i}]: a stale policy is for inputs "
                             "(direction: in); remove it")
+        if m.unit is not None:
+            from orchestrator.api import known_unit
+
+            if not known_unit(m.unit):
+                problems.append(f"{bench.line('mappings', i, 'unit')}: mappings[{i}]: unit '{m.unit}' is unknown; "
+                                "give an SI unit, a common one (km/h, rpm, deg, bar) or a product of them (N*m)")
         if m.stale is not None and m.stale.policy == "default" and m.stale.value is None:
             problems.append(f"{bench.line('mappings', i, 'stale')}: mappings[{i}]: stale policy 'default' needs "
                             "a value; add stale.value")
@@ -83,7 +97,8 @@ def _check_file(bench: Bench) -> list[str]:
 @dataclass(frozen=True)
 class Route:
     """A checked route of a running system: ``rate`` in ticks; ``sig`` its SignalInfo
-    (None for @tick/@time)."""
+    (None for @tick/@time); ``scale``/``offset`` from the endpoint's raw value to the
+    signal's value, the unit conversion folded in."""
 
     index: int
     signal: str
@@ -124,6 +139,23 @@ def _rate(bench: Bench, i: int, m: MappingEntry, catalog) -> tuple[int | None, s
     return m.rate or 1, None
 
 
+def _unit_conversion(bench: Bench, i: int, m: MappingEntry, sig) -> tuple[float, float] | str:
+    """(factor, offset) from the route's unit to its signal's, by the project's units
+    machinery; or the problem, one line."""
+    from orchestrator.api import UnitError, convert_between
+
+    where = f"{bench.line('mappings', i, 'unit')}: mappings[{i}]"
+    if m.unit == (sig.unit or None):
+        return 1.0, 0.0
+    if not sig.unit:
+        return (f"{where}: '{m.signal}' has no unit, so unit '{m.unit}' cannot be converted to it; leave unit out "
+                "(scale/offset still apply)")
+    try:
+        return convert_between(m.unit, sig.unit)
+    except UnitError as exc:
+        return f"{where}: unit '{m.unit}' does not fit '{m.signal}' [{sig.unit}]: {exc}; give a unit of its dimension"
+
+
 def resolve(bench: Bench, catalog) -> list[Route]:
     """Check the routes against a running system's catalog; MappingError with every problem."""
     problems, routes = [], []
@@ -145,17 +177,21 @@ def resolve(bench: Bench, catalog) -> list[Route]:
                 why = sig.write_refusal()
                 if why:
                     problems.append(f"{where}: an input route cannot set {why}")
-            if m.unit is not None and (m.unit or None) != (sig.unit or None):
-                problems.append(f"{bench.line('mappings', i, 'unit')}: mappings[{i}]: unit '{m.unit}' is not the "
-                                f"unit of '{m.signal}' ({sig.unit or 'none'}); give the signal's unit and convert "
-                                "with scale/offset")
+        scale, offset = m.scale, m.offset
+        if m.unit is not None and sig is not None:
+            conv = _unit_conversion(bench, i, m, sig)
+            if isinstance(conv, str):
+                problems.append(conv)
+                continue
+            factor, shift = conv  # signal = physical * factor + shift, physical = raw * scale + offset
+            scale, offset = scale * factor, offset * factor + shift
         rate, bad = _rate(bench, i, m, catalog)
         if bad:
             problems.append(bad)
             continue
         integer = sig is not None and sig.store != 0
-        routes.append(Route(i, m.signal, m.endpoint, E.route_field(bench, m, ep), m.direction, rate, m.scale,
-                            m.offset, m.stale, sig, integer))
+        routes.append(Route(i, m.signal, m.endpoint, E.route_field(bench, m, ep), m.direction, rate, scale,
+                            offset, m.stale, sig, integer))
     problems += E.check_rates(bench, routes, catalog)
     if problems:
         raise MappingError(problems)

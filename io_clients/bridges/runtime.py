@@ -10,7 +10,7 @@ Threads (all daemons, stopped by ``Bridge.close()``):
   from about when ``db.tick`` reaches n+1)
   and sends each output group whose rate (in ticks) came due since its last send (a
   group whose slot passed while the ticker slept is sent once, with the newest tick,
-  never replayed); it checks inputs for staleness and keeps the status file fresh;
+  never replayed); it checks inputs for staleness and keeps the status in the RTDB fresh;
 * each endpoint's **receivers** (a socket or bus thread, zenoh's callback) decode
   packets and queue the values; a bad packet is counted and logged, never raised;
 * values go from the input queue into ``db.write`` (applied at the next tick boundary
@@ -26,7 +26,8 @@ Nothing blocks the tick loop: the bridge only reads snapshots and queues writes.
 
 Stale inputs: a route with a ``stale`` policy that got no packet for ``timeout`` seconds
 (wall clock, counted from the bridge's start) goes stale once (counted, logged, shown in
-the status): ``hold`` keeps the last value, ``default`` writes ``value`` once, ``stop``
+the status) and is noted in the RTDB's event log as a ``stale`` event of that signal
+(``fresh`` when a packet comes again): ``hold`` keeps the last value, ``default`` writes ``value`` once, ``stop``
 stops the run (``db.stop()``). The next packet makes it fresh again.
 """
 from __future__ import annotations
@@ -77,9 +78,9 @@ class Bridge:
                 rs = [r for r in self.routes if r.endpoint == name]
                 self.endpoints[name] = make_endpoint(name, cfg, rs, self)
             if status:
-                from io_clients.bridges.status import StatusFile
+                from io_clients.bridges.status import RtdbStatus
 
-                self._status = StatusFile(db.name, bench.path)
+                self._status = RtdbStatus(db)
         except BaseException:
             self.close()
             raise
@@ -119,7 +120,10 @@ class Bridge:
             except Exception as exc:  # collected, never dropped
                 self.errors.append(f"endpoint '{ep.name}': closing failed ({exc})")
         if self._status is not None:
-            self._status.remove()
+            try:
+                self._status.remove()
+            except Exception:  # the database may be gone with its run
+                pass
             self._status = None
 
     def __enter__(self):
@@ -135,6 +139,16 @@ class Bridge:
             self._stale.discard(route.index)
             self.endpoints[route.endpoint].stats.stale_now.discard(route.signal)
             log.info("io: input '%s' from '%s' is fresh again", route.signal, route.endpoint)
+            self._note(route, stale=False)
+
+    def _note(self, route: Route, *, stale: bool) -> None:
+        """A stale/fresh transition into the RTDB's event log (the engine logs it with its tick)."""
+        try:
+            with self._db_lock:
+                self.db.report_stale(route.signal, stale)
+        except RtdbError as exc:
+            log.warning("io: the %s note of '%s' did not reach the RTDB: %s", "stale" if stale else "fresh",
+                        route.signal, exc)
 
     def drain(self) -> None:
         """Write what the input queue holds. The receiving thread calls it right after
@@ -175,6 +189,7 @@ class Bridge:
                 ep.stats.stale_now.add(r.signal)
                 log.warning("io: input '%s' from '%s' is stale (no packet for %.3g s): %s", r.signal, ep.name,
                             now - last, r.stale.policy)
+                self._note(r, stale=True)
                 if r.stale.policy == "default":
                     self._write(r, r.to_signal((r.stale.value - r.offset) / r.scale), ep.stats)
                 elif r.stale.policy == "stop":

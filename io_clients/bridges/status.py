@@ -1,68 +1,63 @@
-"""The bridges' status, for `rtcosim io status` (and a GUI): a small JSON file per bridge
-process, ``<runtime dir>/rtcosim-io.<system>.<pid>.json``, replaced atomically (write a
-temporary file, then rename) a few times a second, mode 0600, removed when the bridge
-ends. The runtime dir is ``$XDG_RUNTIME_DIR`` when set, else /dev/shm. The RTDB has no
-section for bridges (yet), so this file is where their status lives."""
+"""The bridges' status, for `rtcosim io status` and the GUI: each bridge process publishes
+its endpoints' counters into the running system's RTDB (``db.publish_status("io", ...)``,
+the database's client status section, see rtdb.layout) a few times a second, and takes
+them back when it ends; a reader finds them with ``read_status`` (through ``rtdb`` only).
+A status bigger than a slot loses its per-signal lists (the counts stay)."""
 from __future__ import annotations
 
-import json
-import os
-import time
+import rtdb
+from rtdb.errors import RtdbError
 
-from rtdb.database import process_alive
+__all__ = ["RtdbStatus", "read_status", "KIND"]
 
-__all__ = ["StatusFile", "runtime_dir", "read_status"]
-
-PREFIX = "rtcosim-io."
+KIND = "io"
 
 
-def runtime_dir() -> str:
-    d = os.environ.get("XDG_RUNTIME_DIR")
-    return d if d and os.path.isdir(d) else "/dev/shm"
+class RtdbStatus:
+    """The status of one bridge process in its system's RTDB. ``write`` (the bridge's
+    ticker thread), ``remove`` when the bridge ends (safe twice)."""
 
-
-class StatusFile:
-    def __init__(self, system: str, mapping: str):
-        self.path = os.path.join(runtime_dir(), f"{PREFIX}{system}.{os.getpid()}.json")
-        self._tmp = self.path + ".tmp"
+    def __init__(self, db):
+        self.db = db
+        self.failed: str | None = None  # why the last write did not land (shown by nobody, kept for tests)
 
     def write(self, data: dict) -> None:
-        data = {**data, "updated": time.time()}
         try:
-            fd = os.open(self._tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-            with os.fdopen(fd, "w") as fh:
-                json.dump(data, fh)
-            os.replace(self._tmp, self.path)
-        except OSError:
-            pass  # the status is best effort; the bridge goes on
+            self.db.publish_status(KIND, data)
+            self.failed = None
+        except RtdbError as exc:
+            if "does not fit" in str(exc):  # too many stale signals to list: the counts alone
+                slim = {**data, "endpoints": [{**ep, "stale": ep.get("stale", [])[:8], "stale_truncated": True}
+                                              for ep in data.get("endpoints", [])]}
+                try:
+                    self.db.publish_status(KIND, slim)
+                    self.failed = None
+                    return
+                except RtdbError as again:
+                    exc = again
+            self.failed = str(exc)  # best effort: the bridge goes on
 
     def remove(self) -> None:
-        for p in (self._tmp, self.path):
-            try:
-                os.unlink(p)
-            except FileNotFoundError:
-                pass
+        try:
+            self.db.clear_status(KIND)
+        except RtdbError:
+            pass
 
 
 def read_status(system: str | None = None) -> list[dict]:
-    """The status of every live bridge (of ``system``, or of all systems), oldest pid first."""
-    d = runtime_dir()
+    """The status of every live bridge (of ``system``, or of every running system), oldest
+    pid first; each a dict with system, mapping, pid, tick, state, endpoints."""
+    names = [system] if system is not None else rtdb.list_systems()
     out = []
-    try:
-        names = sorted(os.listdir(d))
-    except OSError:
-        return []
-    for f in names:
-        if not (f.startswith(PREFIX) and f.endswith(".json")):
-            continue
-        sysname, _, pid = f[len(PREFIX):-len(".json")].rpartition(".")
-        if system is not None and sysname != system:
-            continue
-        if not pid.isdigit() or not process_alive(int(pid)):
+    for name in names:
+        try:
+            db = rtdb.attach(name)
+        except (RtdbError, OSError):
             continue
         try:
-            with open(os.path.join(d, f)) as fh:
-                out.append(json.load(fh))
-        except (OSError, ValueError):
-            continue
+            out += db.client_status(KIND)
+        except RtdbError:
+            pass
+        finally:
+            db.close()
     return out

@@ -13,6 +13,8 @@ def _cmd_gui(args) -> int:
         raise ConfigError(f"rtcosim gui needs {exc.name}: pip install -e . (it is a dependency)") from None
     if args.ssp_folder and not os.path.isdir(args.ssp_folder):
         raise ConfigError(f"--ssp-folder {args.ssp_folder}: no such folder")
+    if args.io_folder and not os.path.isdir(args.io_folder):
+        raise ConfigError(f"--io-folder {args.io_folder}: no such folder")
     if not 0 <= args.port <= 65535:
         raise ConfigError(f"--port {args.port}: give 0 (any free port) to 65535")
     if args.token is not None and len(args.token) < 8:
@@ -20,7 +22,8 @@ def _cmd_gui(args) -> int:
     if args.rate <= 0 or args.rate > 200:
         raise ConfigError(f"--rate {args.rate}: give 1 to 200 updates per second")
     config = GuiConfig(host=args.host, port=args.port, token=args.token, system=args.system,
-                       ssp_folder=os.path.abspath(args.ssp_folder) if args.ssp_folder else None, rate=args.rate)
+                       ssp_folder=os.path.abspath(args.ssp_folder) if args.ssp_folder else None, rate=args.rate,
+                       io_folder=os.path.abspath(args.io_folder) if args.io_folder else None)
     try:
         serve(config)
     except GuiError as exc:
@@ -39,5 +42,7 @@ def register(sub) -> None:
     p.add_argument("--token", help="require this token on every request also on loopback (default: a random "
                    "one when --host is not a loopback address)")
     p.add_argument("--ssp-folder", metavar="DIR", help="let the page start the .ssp/.ssd files of DIR (only those)")
+    p.add_argument("--io-folder", metavar="DIR", help="where the I/O view reads and saves mapping files (default: "
+                   "the folder of the system's file)")
     p.add_argument("--rate", type=float, default=30.0, help="live updates per second (default 30)")
     p.set_defaults(handler=_cmd_gui)

@@ -157,12 +157,16 @@ def _cmd_io(args) -> int:
 class _WithRun:
     """The bridges of ``rtcosim run --io``: a child ``rtcosim io`` attaching by the run's name."""
 
-    def __init__(self, mapping: str, name: str, *, rtdb: bool = True):
-        from io_clients.bridges import load_mapping
+    def __init__(self, mapping: str, name: str, *, rtdb: bool = True, plan=None):
+        from io_clients.bridges import load_mapping, resolve
 
         if not rtdb:
             raise BridgeError("--io needs the run's database; drop --no-rtdb")
-        load_mapping(mapping)  # the file's own problems stop the run before it starts
+        bench = load_mapping(mapping)  # the file's own problems stop the run before it starts
+        if plan is not None:  # and so do its problems against the system (signals, units, rates)
+            from orchestrator.api import catalog_of
+
+            resolve(bench, catalog_of(plan))
         self.proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "io", name, mapping, "--wait", "120",
                                       "--stop-run-on-error"], stdin=subprocess.DEVNULL,
                                      env={**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)})
@@ -180,8 +184,8 @@ class _WithRun:
                 self.proc.wait()
 
 
-def start_with_run(mapping: str, name: str, *, rtdb: bool = True) -> _WithRun:
-    return _WithRun(mapping, name, rtdb=rtdb)
+def start_with_run(mapping: str, name: str, *, rtdb: bool = True, plan=None) -> _WithRun:
+    return _WithRun(mapping, name, rtdb=rtdb, plan=plan)
 
 
 def register(sub) -> None:

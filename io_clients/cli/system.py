@@ -189,10 +189,14 @@ def _cmd_run(args) -> int:
         print(f"system '{args.name or plan.system.name}' is attachable: rtcosim signals --system "
               f"{args.name or plan.system.name}", file=sys.stderr)
     bridges = None
-    if args.io:  # the bridges of a mapping file: a child `rtcosim io` attaching by the run's name
+    mapping = args.io or plan.system.io_mapping  # --io wins over the SSD's rt:IO annotation
+    if mapping:  # the bridges of a mapping file: a child `rtcosim io` attaching by the run's name
         from io_clients.cli.io import start_with_run
 
-        bridges = start_with_run(args.io, args.name or plan.system.name, rtdb=not args.no_rtdb)
+        if not args.io and args.no_rtdb:
+            print(f"note: {mapping} (the system's rt:IO annotation) is not started: --no-rtdb", file=sys.stderr)
+        else:
+            bridges = start_with_run(mapping, args.name or plan.system.name, rtdb=not args.no_rtdb, plan=plan)
     gui = None
     if args.gui:  # the page in a child `rtcosim gui NAME` (it prints the URL), ended with the run
         gui = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "gui", args.name or plan.system.name],
@@ -315,7 +319,8 @@ def register(sub) -> None:
                    help="on a missed deadline: count it and go on (default), or stop the run")
     p.add_argument("--name", help="name clients attach by (default: the system's name)")
     p.add_argument("--no-rtdb", action="store_true", help="do not publish the run in shared memory")
-    p.add_argument("--io", metavar="bench.yaml", help="run the UDP/CAN/zenoh bridges of a mapping file with the run")
+    p.add_argument("--io", metavar="bench.yaml", help="run the UDP/CAN/zenoh bridges of a mapping file with the run (default: the file the "
+                        "system's rt:IO annotation names)")
     p.add_argument("--gui", action="store_true", help="serve the operator's web page for this run (rtcosim gui NAME; "
                    "127.0.0.1, the URL is printed), stopped with the run")
     p.add_argument("--workers", type=int, default=1, metavar="N",

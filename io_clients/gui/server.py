@@ -15,6 +15,7 @@ traceback):
     POST /api/systems/NAME/release          {"signal": S}
     POST /api/systems/NAME/control          {"command": pause|resume|step|stop|rtf, "n": N, "rtf": F}
     POST /api/start                         {"file": F, "name": N} (F: a file of --ssp-folder)
+    /api/systems/NAME/io...                 the I/O view's mapping editor and health (gui/iopage.py)
     WS   /ws/NAME                           pushes {"type": "snap", ...} at ``rate`` Hz,
                                             {"type": "stats"} and {"type": "events"} twice a second
 
@@ -78,6 +79,7 @@ class GuiConfig:
     system: str | None = None  # the system the page opens first
     ssp_folder: str | None = None  # the only place systems are started from
     rate: float = 30.0  # snapshot pushes per second per WebSocket
+    io_folder: str | None = None  # where the I/O view keeps mapping files (default: the system's folder)
     started: dict = field(default_factory=dict)  # name -> Popen of the runs started from the page (they
     # run on after this server, as any run: stop them from the page or with `rtcosim stop`)
 
@@ -416,6 +418,9 @@ def create_app(config: GuiConfig):
         WebSocketRoute("/ws/{name}", ws),
         Mount("/static", StaticFiles(directory=STATIC)),
     ]
+    from io_clients.gui.iopage import io_routes  # the I/O view: mapping editor and endpoint health
+
+    routes[-1:-1] = io_routes(config, systems, guarded, body)
     @contextlib.asynccontextmanager
     async def lifespan(app):
         yield

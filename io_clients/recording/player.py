@@ -300,6 +300,8 @@ class _Player:
                 self.seek(int(np.searchsorted(self.times, float(value) - 1e-12, side="left")))
             elif name.startswith("play."):
                 continue
+            elif kind in L.NOTE_KINDS:  # a bridge's stale/fresh note: logged only
+                pass
             elif kind == L.OVERRIDE:
                 self.forced[key] = _raw(value)
                 (db.forced_f64 if key[0] == 0 else db.forced_i64)[key[1]] = 1

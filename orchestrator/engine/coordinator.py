@@ -85,6 +85,8 @@ class _Control:
                 engine.override(sig.name, value)
             elif kind == L.RELEASE:
                 engine.release(sig.name)
+            elif kind in L.NOTE_KINDS:  # a client's note on an input (stale/fresh): logged, nothing changes
+                engine.log_control(L.KIND_NAMES[kind], name=sig.name)
             elif kind == L.PAUSE:
                 self.paused, self.budget = True, 0
                 engine.log_control("pause")

@@ -142,6 +142,9 @@ class SystemStructure:
     # Things the user should know but that do not stop the run (e.g. libcosim's 'ecco'
     # algorithm read as a fixed-step run, parameter names that match nothing).
     warnings: tuple[str, ...] = ()
+    # The I/O mapping file the root system's rt:IO annotation names (absolute path), for
+    # the bridges (io_clients); the orchestrator only carries it.
+    io_mapping: str | None = None
 
     def component(self, name: str) -> Component:
         for c in self.components:

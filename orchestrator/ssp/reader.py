@@ -126,4 +126,4 @@ def _load_ssd(files: SourceFiles, doc: XmlDoc) -> SystemStructure:
         units=tuple(u for u, _ in defs.units.values()), start_time=start_time, stop_time=stop_time,
         base_step=base_step, system_parameters=tuple(bound.system_params),
         enumerations=tuple(e for e, _ in defs.enums.values()), data_bindings=tuple(bound.system_data),
-        warnings=tuple(files.problems.warnings))
+        warnings=tuple(files.problems.warnings), io_mapping=ssd.io_mapping)

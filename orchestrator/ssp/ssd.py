@@ -2,7 +2,7 @@
 
 Owner of the system tree as the files write it (:mod:`.tree`): systems, FMU components,
 referenced .ssd/.ssp systems, connectors, this project's ``org.rtcosim`` annotations
-(rt:Simulation, rt:Component), the OSP annotations inside SSP files (read by
+(rt:Simulation, rt:IO, rt:Component), the OSP annotations inside SSP files (read by
 :mod:`.ospannotations`), the DefaultExperiment and the base step.
 
 Call order (driven by :func:`orchestrator.ssp.reader.load_into`):
@@ -70,6 +70,7 @@ class SsdReader:
         self.base_steps: list[tuple[float, str, str]] = []  # (value, where, origin)
         self.start_time: float | None = None
         self.stop_time: float | None = None
+        self.io_mapping: str | None = None  # rt:IO@mapping, resolved against the .ssd's folder
 
     def read(self, doc: XmlDoc) -> SsdTree:
         root_el = doc.root
@@ -334,12 +335,35 @@ class SsdReader:
     def _system_annotation(self, doc: XmlDoc, ann: etree._Element, where_label: str) -> None:
         atype = ann.get("type")
         if atype == RT_ANNOTATION_TYPE:
-            for x in self._rt_children(doc, ann, ("Simulation",), f"in {where_label}"):
-                self._rt_simulation(doc, x)
+            for x in self._rt_children(doc, ann, ("Simulation", "IO"), f"in {where_label}"):
+                if split_tag(x.tag)[1] == "IO":
+                    self._rt_io(doc, x)
+                else:
+                    self._rt_simulation(doc, x)
         elif atype in OSP_ANNOTATION_TYPES:
             step = read_algorithm(doc, ann, self.problems)
             if step is not None:
                 self.base_steps.append((step, doc.at(ann), "OSP annotation"))
+
+    def _rt_io(self, doc: XmlDoc, x: etree._Element) -> None:
+        """rt:IO mapping="bench.yaml": the I/O mapping file the bridges run with (data only:
+        the orchestrator neither reads nor checks the file; `rtcosim run` hands it to them)."""
+        for a in x.attrib:
+            if a != "mapping":
+                self.problems.add(doc.at(x), f"rt:IO@{a}", "is not a known attribute", "use mapping=\"bench.yaml\"")
+        if self.io_mapping is not None:
+            self.problems.add(doc.at(x), "rt:IO", "is given twice", "keep one rt:IO on the root system")
+            return
+        if x.get("mapping") is None:
+            self.problems.add(doc.at(x), "rt:IO@mapping", "is missing",
+                              "give the mapping file relative to the .ssd, e.g. mapping=\"bench.yaml\"")
+            return
+        path, _ = self.files.resolve_uri(doc, x.get("mapping"), x, "mapping")
+        if path is not None and not os.path.isfile(path):
+            self.problems.add(doc.at(x), "rt:IO@mapping", f"'{x.get('mapping')}' is not a file",
+                              "give the mapping file's path relative to the .ssd file")
+            return
+        self.io_mapping = path
 
     def _rt_simulation(self, doc: XmlDoc, x: etree._Element) -> None:
         for a in x.attrib:
