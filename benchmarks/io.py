@@ -18,7 +18,10 @@ this process plays the bench:
    10 CAN frames every 10 ms (virtual bus, nobody listening) and a zenoh publisher of 100
    outputs every tick with a subscriber in this process; misses counted over the same
    window of wall time in each run; then the same with the 100 zenoh outputs bundled
-   in one sample per tick (`bundle:`).
+   in one sample per tick (`bundle:`). The runs interleave (alone, with, bundled, then
+   the reverse order, three rounds; --quick: one round of alone and with) so that the
+   machine's changing load falls on each kind alike; the headline is the misses with
+   bridges minus those alone, summed over the rounds.
 
     python benchmarks/io.py [--quick]
 """
@@ -364,12 +367,17 @@ mappings:
             db.close()
     vehicle = None
     if VEHICLE.exists():
-        seconds = 8.0 if args.quick else 30.0
+        # interleaved (alone, with, bundled, then the reverse, ...) so that a change of the
+        # machine's load during the benchmark falls on every kind of run alike
+        seconds = 6.0 if args.quick else 20.0
+        rounds = 1 if args.quick else 3
+        kinds = ["alone", "with"] if args.quick else ["alone", "with", "bundled"]
+        runs: dict[str, list] = {k: [] for k in kinds}
         with tempfile.TemporaryDirectory(prefix="rtcosim-iobench-") as tmp:
-            alone = vehicle_misses(Path(tmp), seconds, False)
-            with_bridges = vehicle_misses(Path(tmp), seconds, True)
-            bundled = vehicle_misses(Path(tmp), seconds, True, bundle=True)
-        vehicle = (seconds, alone, with_bridges, bundled)
+            for r in range(rounds):
+                for kind in (kinds if r % 2 == 0 else kinds[::-1]):
+                    runs[kind].append(vehicle_misses(Path(tmp), seconds, kind != "alone", bundle=kind == "bundled"))
+        vehicle = (seconds, rounds, runs)
     print(f"end-to-end latency, 1 ms ticks in real time, {os.cpu_count()} CPUs shared with other work [us]")
     print("| path | samples | lost | median | p99 | max |")
     print("|---|---|---|---|---|---|")
@@ -386,18 +394,30 @@ mappings:
     if vehicle is None:
         print("vehicle: ssp_configs/vehicle.ssp is missing (run `rtcosim build`); deadline part skipped")
     else:
-        seconds, alone, withb, bundled = vehicle
-        print(f"\nvehicle at 1 ms in real time, deadline misses in {seconds:g} s of wall time")
-        print("| run | ticks | deadline misses | zenoh samples received |")
-        print("|---|---|---|---|")
-        print(f"| alone | {alone[1]} | {alone[0]} | - |")
-        print(f"| with bridges (UDP 1 kHz in, 10 CAN frames / 10 ms, zenoh 100 signals / tick) | {withb[1]} | "
-              f"{withb[0]} | {withb[2]} |")
-        print(f"| the same, zenoh's 100 signals bundled in one sample per tick | {bundled[1]} | {bundled[0]} | "
-              f"{bundled[2]} |")
-        print(f"bridges add deadline misses = {withb[0] - alone[0]} (bundled: {bundled[0] - alone[0]})")
-    print(f"headline: UDP datagram -> RTDB input latency median = {statistics.median(udp) / 1000:.2f} ms "
+        seconds, rounds, runs = vehicle
+        print(f"\nvehicle at 1 ms in real time, deadline misses per run of {seconds:g} s of wall time, "
+              f"{rounds} interleaved round(s)")
+        print("| run | ticks | deadline misses (each run) | total | zenoh samples received |")
+        print("|---|---|---|---|---|")
+        labels = {"alone": "alone (the machine's own)",
+                  "with": "with bridges (UDP 1 kHz in, 10 CAN frames / 10 ms, zenoh 100 signals / tick)",
+                  "bundled": "the same, zenoh's 100 signals bundled in one sample per tick"}
+        totals = {}
+        for kind, rs in runs.items():
+            totals[kind] = sum(r[0] for r in rs)
+            zs = "-" if kind == "alone" else str(sum(r[2] for r in rs))
+            print(f"| {labels[kind]} | {sum(r[1] for r in rs)} | {', '.join(str(r[0]) for r in rs)} | "
+                  f"{totals[kind]} | {zs} |")
+        if "bundled" in totals:
+            print(f"bundled: bridges add deadline misses = {totals['bundled'] - totals['alone']}")
+        ratio = (totals["with"] + 1) / (totals["alone"] + 1)
+        print(f"(with bridges / alone, +1 each: {ratio:.2f})")
+    print(f"UDP datagram -> RTDB input latency median = {statistics.median(udp) / 1000:.2f} ms "
           f"(p99 {pct(udp, 99) / 1000:.2f} ms)")
+    if vehicle is None:
+        print("headline: bridges add deadline misses = n/a (ssp_configs/vehicle.ssp missing: rtcosim build)")
+    else:
+        print(f"headline: bridges add deadline misses = {totals['with'] - totals['alone']}")
     return 0
 
 

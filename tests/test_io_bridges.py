@@ -168,7 +168,8 @@ def test_mapping_checked_against_the_running_system_all_at_once(tmp_path, live):
     assert f"{path}:10: mappings[1]: an input route cannot set 'g.u': it is driven by 'cnt.ramp'" in text
     assert f"{path}:11: mappings[2]: system 'iosys' has no signal 'i.uu'" in text
     assert f"{path}:12: mappings[3]: period 0.0015 s is not a whole multiple of the base step 0.001 s" in text
-    assert f"{path}:14: mappings[5]: unit 'km/h' is not the unit of 'i.x' (none); give the signal's unit" in text
+    assert f"{path}:14: mappings[5]: 'i.x' has no unit, so unit 'km/h' cannot be converted to it; leave unit out" \
+        in text
     assert len(exc.value.problems) == 5, text
     assert exc.value.exit_code == 2
 

@@ -23,7 +23,7 @@ a hand-written file are not kept). Apply stops the system's bridges with SIGTERM
 end cleanly, the run goes on) and starts the new ones as a child of this server, in its
 own session.
 
-Hooked into the server by ``io_routes(config, systems, guarded, body)``.
+Hooked into the server by ``io_routes(config, systems, guarded, body, GuiError)``.
 """
 from __future__ import annotations
 
@@ -51,12 +51,12 @@ class _Problems(Exception):
         self.problems = problems
 
 
-def io_routes(config, systems, guarded, body) -> list:
-    """The Starlette routes of the I/O view (see the module docstring)."""
+def io_routes(config, systems, guarded, body, GuiError) -> list:  # noqa: N803 (the server's error class)
+    """The Starlette routes of the I/O view (see the module docstring). The server passes
+    its GuiConfig, Systems, its ``guarded`` and ``body`` helpers and GuiError (a request
+    the page can fix), so that this module does not import the server."""
     from starlette.responses import JSONResponse
     from starlette.routing import Route
-
-    from io_clients.gui.server import GuiError
 
     started: dict[str, subprocess.Popen] = {}  # system -> the bridges this server started
 

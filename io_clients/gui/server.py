@@ -420,7 +420,7 @@ def create_app(config: GuiConfig):
     ]
     from io_clients.gui.iopage import io_routes  # the I/O view: mapping editor and endpoint health
 
-    routes[-1:-1] = io_routes(config, systems, guarded, body)
+    routes[-1:-1] = io_routes(config, systems, guarded, body, GuiError)
     @contextlib.asynccontextmanager
     async def lifespan(app):
         yield
