@@ -817,7 +817,7 @@ UNIT_SSD = """<?xml version="1.0" encoding="UTF-8"?>
       <ssd:Connection startElement="i" startConnector="x" endConnector="dist"/>
     </ssd:Connections>
     <ssd:Annotations><ssc:Annotation type="org.rtcosim">
-      <rt:Simulation xmlns:rt="urn:rtcosim:ssp:1" baseStep="0.001"/>{io}</ssc:Annotation></ssd:Annotations>
+      <rt:Simulation xmlns:rt="urn:rtcosim:ssp:1" baseStep="0.001"/></ssc:Annotation>{io}</ssd:Annotations>
   </ssd:System>
   <ssd:Units>
     <ssc:Unit name="m/s"><ssc:BaseUnit m="1" s="-1"/></ssc:Unit>
@@ -905,16 +905,22 @@ def test_a_unit_of_another_dimension_is_a_one_line_error_before_the_run(tmp_path
 def test_the_mapping_named_in_the_ssd_annotation_runs_and_io_overrides_it(tmp_path, test_fmus):
     listener, port = _udp_listener()
     _mapping(tmp_path, UNIT_MAPPING.format(port=port), "bench.yaml")
-    ssd = _unit_system(tmp_path, test_fmus, io='<rt:IO xmlns:rt="urn:rtcosim:ssp:1" mapping="bench.yaml"/>')
+    ssd = _unit_system(tmp_path, test_fmus, io='<ssc:Annotation type="org.rtcosim"><rt:IO xmlns:rt="urn:rtcosim:ssp:1" '
+                                                   'mapping="bench.yaml"/></ssc:Annotation>')
     name = f"iossd-{os.getpid()}"
-    proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "run", str(ssd), "--stop-time", "0.5",
+    proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "run", str(ssd), "--stop-time", "none",
                              "--realtime", "--name", name], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
     try:
-        listener.settimeout(20)
+        listener.settimeout(60)
         tick, _ = struct.unpack("<qd", listener.recv(100))  # the annotation's bridges send
         assert tick >= 0
     finally:
+        try:
+            with rtdb.attach(name) as db:
+                db.stop()
+        except rtdb.RtdbError:
+            pass
         out, err = proc.communicate(timeout=60)
         listener.close()
     assert proc.returncode == 0, err

@@ -2,6 +2,7 @@
 
     rtcosim io SYSTEM bench.yaml [--zenoh-config FILE] [--wait S]   until the run stops (Ctrl-C: stop them)
     rtcosim io status [--system NAME]        each endpoint's rates, last packet age, stale and bad counts
+                                             (from the RTDB, where every bridge publishes them)
     rtcosim io check bench.yaml [--system NAME]   every problem of a mapping file (and against a running system)
 
 ``rtcosim run SYSTEM --io bench.yaml`` starts ``rtcosim io`` as a child process with the
@@ -111,12 +112,13 @@ def _cmd_status(args) -> int:
     for st in found:
         print(f"system {st['system']}  tick {st['tick']}  state {st['state']}  bridges of {st['mapping']} "
               f"(pid {st['pid']})")
-        print(f"  {'endpoint':<16} {'type':<6} {'rate [Hz]':>10} {'rx':>8} {'tx':>8} {'last rx':>10} "
-              f"{'stale':>5} {'bad':>5} {'dropped':>7}  where")
+        print(f"  {'endpoint':<16} {'type':<6} {'rate [Hz]':>10} {'rx/s':>8} {'tx/s':>8} {'rx':>8} {'tx':>8} "
+              f"{'last rx':>10} {'stale':>5} {'bad':>5} {'dropped':>7}  where")
         for ep in st["endpoints"]:
             rates = ",".join(f"{r:g}" for r in ep["rates_hz"]) or "-"
             where = ep.get("bound") or ep.get("send_to") or ep.get("channel") or ",".join(ep.get("locators", []))
-            print(f"  {ep['name']:<16} {ep['type']:<6} {rates:>10} {ep['rx']:>8} {ep['tx']:>8} "
+            print(f"  {ep['name']:<16} {ep['type']:<6} {rates:>10} {ep.get('rx_hz', 0):>8.1f} "
+                  f"{ep.get('tx_hz', 0):>8.1f} {ep['rx']:>8} {ep['tx']:>8} "
                   f"{_age(ep['last_rx_age']):>10} {ep['stale_count']:>5} {ep['bad']:>5} {ep['dropped']:>7}  {where}"
                   + (f"\n  {'':<16} stale now: {', '.join(ep['stale'])}" if ep["stale"] else "")
                   + (f"\n  {'':<16} last bad: {ep['last_bad']}" if ep.get("last_bad") else ""))
