@@ -9,6 +9,7 @@ for 0.3 s, and the RTDB logs a ``stale`` event of i.u.
 """
 from __future__ import annotations
 
+import os
 import socket
 import struct
 import subprocess
@@ -78,6 +79,15 @@ def test_the_io_api_checks_saves_only_in_the_folder_and_reports_every_problem(sy
     status, got = _http(gui, f"/api/systems/{name}/io/check",
                         {"file": "b.yaml", "document": {**doc, "mappings": [{**doc["mappings"][0], "signal": "i.q"}]}})
     assert status == 400 and "has no signal 'i.q'" in got["problems"][0]
+    # apply never signals a bridge that runs inside another program (here: this test's process)
+    from io_clients.bridges import Bridge
+
+    with Bridge(db, load_mapping(str(folder / "bench.yaml"))) as mine:
+        mine.start()
+        assert _wait(lambda: len(read_status(name)) == 2, timeout=10)
+        status, got = _http(gui, f"/api/systems/{name}/io/apply", {"file": "bench.yaml"})
+        assert status == 400 and f"inside another program (pid {os.getpid()})" in got["error"]
+        assert old.poll() is None  # nothing was stopped
 
 
 def test_edit_validate_save_apply_and_health_in_the_page(browser, system):  # noqa: F811

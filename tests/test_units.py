@@ -81,3 +81,21 @@ def test_dataaccess_and_ssp_use_the_same_unit_and_error():
     assert lookup_unit("kg_force") == ("force", BUILTIN["kgf"])
     dim, factor = parse_unit_expression("kN/mm")
     assert dim == (("force", 1), ("length", -1)) and factor == pytest.approx(1e6)
+
+
+def test_convert_between_unit_names_through_the_api():
+    from orchestrator.api import UnitError, convert_between, known_unit
+
+    f, o = convert_between("km/h", "m/s")  # 1 km/h = 1000 m / 3600 s
+    assert (72.0 * f + o) == pytest.approx(20.0, rel=1e-15) and o == 0.0
+    f, o = convert_between("degC", "K")  # K = degC + 273.15
+    assert 25.0 * f + o == pytest.approx(298.15, rel=1e-15)
+    f, o = convert_between("mm", "m")
+    assert f == pytest.approx(1e-3, rel=1e-15)
+    f, o = convert_between("kN*m", "N*m")  # a product of known units
+    assert f == pytest.approx(1e3, rel=1e-15)
+    assert known_unit("km/h") and not known_unit("furlongs")
+    with pytest.raises(UnitError, match="different dimensions"):
+        convert_between("N", "m/s")
+    with pytest.raises(UnitError, match="unit 'furlongs' is unknown"):
+        convert_between("furlongs", "m")

@@ -69,6 +69,9 @@ class Bridge:
         self._started = time.monotonic()
         self._last_rx: dict[int, float] = {}
         self._stale: set[int] = set()
+        # what hosts this bridge, in its status: "rtcosim io" (stops cleanly on SIGTERM, so the
+        # GUI's apply may stop it) or None (a library user's process: left alone)
+        self.command: str | None = None
         self.ended: str | None = None  # why the bridge ended: 'stopped', 'failed', 'gone', 'closed'
         self.errors: list[str] = []
         self.endpoints = {}
@@ -264,6 +267,6 @@ class Bridge:
             tick, state = self.db.tick, self.db.state
         except RtdbError:
             tick, state = None, "gone"
-        return {"system": self.db.name, "mapping": self.bench.path, "pid": os.getpid(),
+        return {"system": self.db.name, "mapping": self.bench.path, "pid": os.getpid(), "command": self.command,
                 "tick": tick, "state": state, "queue": len(self.queue),
                 "endpoints": [ep.stats.as_dict(now, self.catalog.base_step) for ep in self.endpoints.values()]}

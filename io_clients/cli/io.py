@@ -66,6 +66,7 @@ def _cmd_run(args) -> int:
         try:
             try:
                 bridge = Bridge(db, bench, zenoh_config=args.zenoh_config)
+                bridge.command = "rtcosim io"  # SIGTERM stops it cleanly (the GUI's apply relies on it)
                 bridge.start()
             except BridgeError:
                 if args.stop_run_on_error:

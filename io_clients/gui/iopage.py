@@ -19,8 +19,9 @@ Files are confined to one folder: ``GuiConfig.io_folder`` (``rtcosim gui --io-fo
 when given, else the folder of the system's own file; a file is named by its bare name
 (``bench.yaml``: letters, digits, ``_ - .``, ending .yaml/.yml/.json), never a path.
 Saving rewrites the file from the document (YAML or JSON by its extension; comments of
-a hand-written file are not kept). Apply stops the system's bridges with SIGTERM (they
-end cleanly, the run goes on) and starts the new ones as a child of this server, in its
+a hand-written file are not kept). Apply stops the system's bridges with SIGTERM (those
+of `rtcosim io`, which end cleanly; the run goes on; a bridge inside another program is
+refused with a message) and starts the new ones as a child of this server, in its
 own session.
 
 Hooked into the server by ``io_routes(config, systems, guarded, body, GuiError)``.
@@ -172,8 +173,14 @@ def io_routes(config, systems, guarded, body, GuiError) -> list:  # noqa: N803 (
         path = confined(db, data.get("file"))
         if not os.path.isfile(path):
             raise GuiError(f"{os.path.basename(path)} is not saved yet: save it first")
-        # stop the system's bridges (SIGTERM: they end cleanly, the run goes on)
-        old = [h["pid"] for h in health(db) if isinstance(h.get("pid"), int) and h["pid"] != os.getpid()]
+        # stop the system's bridges (SIGTERM: `rtcosim io` ends cleanly, the run goes on); a
+        # bridge inside another program is that program's to stop
+        running = [h for h in health(db) if isinstance(h.get("pid"), int)]
+        foreign = [h["pid"] for h in running if h.get("command") != "rtcosim io"]
+        if foreign:
+            raise GuiError(f"bridges run inside another program (pid {', '.join(map(str, foreign))}), not as "
+                           "`rtcosim io`; stop them there, then apply")
+        old = [h["pid"] for h in running]
         for pid in old:
             try:
                 os.kill(pid, signal.SIGTERM)
