@@ -925,6 +925,8 @@ def test_the_mapping_named_in_the_ssd_annotation_runs_and_io_overrides_it(tmp_pa
         listener.close()
     assert proc.returncode == 0, err
     assert "bridges of" in err and "bench.yaml" in err
+    r = rtcosim("info", ssd)
+    assert r.returncode == 0 and f"I/O mapping (rt:IO, started by `rtcosim run`): {tmp_path / 'bench.yaml'}" in r.stdout
     # --io wins over the annotation: a file with a problem of its own shows that it is the one read
     other = _mapping(tmp_path, "endpoints: {}\nmappings: [{signal: speed}]\n", "other.yaml")
     r = rtcosim("run", ssd, "--stop-time", "0.1", "--io", other)

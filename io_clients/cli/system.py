@@ -69,6 +69,8 @@ def _cmd_info(args) -> int:
         print(f"system {sysm.name} ({sysm.file}, SSP {sysm.ssp_version})")
     print(f"base step {plan.base_step:g} s, start {plan.start_time:g} s, stop {plan.stop_time:g} s "
           f"({plan.n_end} ticks)")
+    if sysm.io_mapping:
+        print(f"I/O mapping (rt:IO, started by `rtcosim run`): {sysm.io_mapping}")
     for note in plan.notes:
         print(f"note: {note}")
     print("\ncomponents:")
