@@ -936,3 +936,35 @@ def test_the_mapping_named_in_the_ssd_annotation_runs_and_io_overrides_it(tmp_pa
     r = rtcosim("run", ssd, "--stop-time", "0.1")
     (line,) = [x for x in r.stderr.splitlines() if x.startswith("error:")]
     assert r.returncode == 2 and "rt:IO@mapping" in line and "'nope.yaml' is not a file" in line
+
+
+def test_the_rt_io_annotation_is_read_as_data_with_its_problems_in_one_line_each(tmp_path, test_fmus):
+    import zipfile
+
+    from orchestrator.api import ValidationError, open_system
+
+    io = ('<ssc:Annotation type="org.rtcosim"><rt:IO xmlns:rt="urn:rtcosim:ssp:1" '
+          'mapping="{m}"{extra}/></ssc:Annotation>')
+    (tmp_path / "bench.yaml").write_text("endpoints: {}\nmappings: []\n")
+    ssd = _unit_system(tmp_path, test_fmus, io=io.format(m="bench.yaml", extra=""))
+    with open_system(str(ssd)) as system:
+        assert system.io_mapping == str(tmp_path / "bench.yaml")
+    # inside an .ssp archive: the archive's own file, and nothing outside it
+    ssp = tmp_path / "units.ssp"
+    with zipfile.ZipFile(ssp, "w") as z:
+        z.writestr("SystemStructure.ssd", ssd.read_text().replace('source="', 'source="resources/'))
+        for f in ("Integrator.fmu", "Gain.fmu"):
+            z.write(tmp_path / f, f"resources/{f}")
+        z.writestr("bench.yaml", "endpoints: {}\nmappings: []\n")
+    with open_system(str(ssp)) as system:
+        assert os.path.basename(system.io_mapping) == "bench.yaml" and os.path.isfile(system.io_mapping)
+        assert not system.io_mapping.startswith(str(tmp_path))  # the extracted copy
+    ssd.write_text(UNIT_SSD.format(name="iounits", io=io.format(m="bench.yaml", extra=' rate="1"')
+                                   + io.format(m="bench.yaml", extra="")))
+    with pytest.raises(ValidationError) as exc:
+        with open_system(str(ssd)):
+            pass
+    problems = exc.value.problems
+    assert any("rt:IO@rate" in p and "is not a known attribute" in p for p in problems), problems
+    assert any("rt:IO" in p and "is given twice" in p for p in problems), problems
+    assert all("\n" not in p for p in problems)
