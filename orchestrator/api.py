@@ -17,6 +17,8 @@ What it offers:
   ``ScenarioCheck``; scenarios: ``load_scenario``; inputs from a CSV file (FMPy's
   convention, for ``rtcosim run Model.fmu --input``): ``read_input_csv``;
 * building the bundled FMUs and SSP archives: ``build_tree``; a new SSP from FMUs: ``new_ssp``;
+* units (``orchestrator.units``, the one units machinery): ``convert_between`` (the
+  factor and offset between two unit names, UnitError otherwise), ``known_unit``;
 * TeimOrbit/JSON data files: ``read_file``, ``write_file``, ``check_document``, ``quantity``,
   ``table_si``, ``json_schema_text``, ``write_json_schema``;
 * output files (``orchestrator.outputs``: only over a regular file or nothing, atomically;
@@ -56,6 +58,7 @@ if TYPE_CHECKING:  # the names below, for type checkers and readers; loaded lazi
                                   load_plan, run_plan, run_system)
     from orchestrator.ssp import open_system
     from orchestrator.ssp_new import NewSspReport, new_ssp
+    from orchestrator.units import UnitError, convert_between, known_unit
 
 _ERRORS = ["BuildError", "ConfigError", "FmuCallError", "FmuError", "FmuLoadError", "ObserverError", "RtcosimError",
            "RtdbError", "RunErrors", "SimulationError", "ValidationError"]
@@ -75,6 +78,7 @@ _LAZY = {
     "read_file": "dataaccess", "write_file": "dataaccess", "json_schema_text": "dataaccess",
     "check_document": "checks",
     "quantity": "units", "table_si": "units",
+    "convert_between": "unitsbase", "known_unit": "unitsbase", "UnitError": "unitsbase",
     "OutputError": "outputs", "check_target": "outputs", "write_atomic": "outputs", "AtomicOutput": "outputs",
     "check_distinct": "outputs", "check_input_file": "outputs", "read_input_bytes": "outputs",
     "check_run_outputs": "run",
@@ -110,6 +114,8 @@ def _module(key: str):
         from orchestrator.dataaccess import checks as m
     elif key == "units":
         from orchestrator.dataaccess import units as m
+    elif key == "unitsbase":
+        from orchestrator import units as m
     elif key == "outputs":
         from orchestrator import outputs as m
     elif key == "writer":

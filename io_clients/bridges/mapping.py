@@ -47,6 +47,12 @@ def load_mapping(path: str) -> Bench:
     except UnicodeDecodeError as exc:
         raise MappingError([f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the mapping file "
                             "as UTF-8"]) from None
+    return parse_mapping(text, path)
+
+
+def parse_mapping(text: str, path: str) -> Bench:
+    """``load_mapping`` of a text that is (or will be saved as) the file ``path``: lines
+    and relative paths (DBC files) refer to it. The GUI checks an edited mapping so."""
     depth = _flow_depth(text)
     if depth > MAX_DEPTH:
         raise MappingError([f"{path}: brackets nested {depth} deep (at most {MAX_DEPTH}); a mapping file needs "
@@ -108,6 +114,12 @@ def _check_file(bench: Bench) -> list[str]:
         if m.stale is not None and m.direction == "out":
             problems.append(f"{bench.line('mappings', i, 'stale')}: mappings[{i}]: a stale policy is for inputs "
                             "(direction: in); remove it")
+        if m.unit is not None:
+            from orchestrator.api import known_unit
+
+            if not known_unit(m.unit):
+                problems.append(f"{bench.line('mappings', i, 'unit')}: mappings[{i}]: unit '{m.unit}' is unknown; "
+                                "give an SI unit, a common one (km/h, rpm, deg, bar) or a product of them (N*m)")
         if m.stale is not None and m.stale.policy == "default" and m.stale.value is None:
             problems.append(f"{bench.line('mappings', i, 'stale')}: mappings[{i}]: stale policy 'default' needs "
                             "a value; add stale.value")
@@ -119,7 +131,8 @@ def _check_file(bench: Bench) -> list[str]:
 @dataclass(frozen=True)
 class Route:
     """A checked route of a running system: ``rate`` in ticks; ``sig`` its SignalInfo
-    (None for @tick/@time)."""
+    (None for @tick/@time); ``scale``/``offset`` from the endpoint's raw value to the
+    signal's value, the unit conversion folded in."""
 
     index: int
     signal: str
@@ -160,6 +173,23 @@ def _rate(bench: Bench, i: int, m: MappingEntry, catalog) -> tuple[int | None, s
     return m.rate or 1, None
 
 
+def _unit_conversion(bench: Bench, i: int, m: MappingEntry, sig) -> tuple[float, float] | str:
+    """(factor, offset) from the route's unit to its signal's, by the project's units
+    machinery; or the problem, one line."""
+    from orchestrator.api import UnitError, convert_between
+
+    where = f"{bench.line('mappings', i, 'unit')}: mappings[{i}]"
+    if m.unit == (sig.unit or None):
+        return 1.0, 0.0
+    if not sig.unit:
+        return (f"{where}: '{m.signal}' has no unit, so unit '{m.unit}' cannot be converted to it; leave unit out "
+                "(scale/offset still apply)")
+    try:
+        return convert_between(m.unit, sig.unit)
+    except UnitError as exc:
+        return f"{where}: unit '{m.unit}' does not fit '{m.signal}' [{sig.unit}]: {exc}; give a unit of its dimension"
+
+
 def resolve(bench: Bench, catalog) -> list[Route]:
     """Check the routes against a running system's catalog; MappingError with every problem."""
     problems, routes = [], []
@@ -181,17 +211,21 @@ def resolve(bench: Bench, catalog) -> list[Route]:
                 why = sig.write_refusal()
                 if why:
                     problems.append(f"{where}: an input route cannot set {why}")
-            if m.unit is not None and (m.unit or None) != (sig.unit or None):
-                problems.append(f"{bench.line('mappings', i, 'unit')}: mappings[{i}]: unit '{m.unit}' is not the "
-                                f"unit of '{m.signal}' ({sig.unit or 'none'}); give the signal's unit and convert "
-                                "with scale/offset")
+        scale, offset = m.scale, m.offset
+        if m.unit is not None and sig is not None:
+            conv = _unit_conversion(bench, i, m, sig)
+            if isinstance(conv, str):
+                problems.append(conv)
+                continue
+            factor, shift = conv  # signal = physical * factor + shift, physical = raw * scale + offset
+            scale, offset = scale * factor, offset * factor + shift
         rate, bad = _rate(bench, i, m, catalog)
         if bad:
             problems.append(bad)
             continue
         integer = sig is not None and sig.store != 0
-        routes.append(Route(i, m.signal, m.endpoint, E.route_field(bench, m, ep), m.direction, rate, m.scale,
-                            m.offset, m.stale, sig, integer))
+        routes.append(Route(i, m.signal, m.endpoint, E.route_field(bench, m, ep), m.direction, rate, scale,
+                            offset, m.stale, sig, integer))
     problems += E.check_rates(bench, routes, catalog)
     if problems:
         raise MappingError(problems)

@@ -13,6 +13,8 @@ def _cmd_gui(args) -> int:
         raise ConfigError(f"rtcosim gui needs {exc.name}: pip install -e . (it is a dependency)") from None
     if args.ssp_folder and not os.path.isdir(args.ssp_folder):
         raise ConfigError(f"--ssp-folder {args.ssp_folder}: no such folder")
+    if args.io_folder and not os.path.isdir(args.io_folder):
+        raise ConfigError(f"--io-folder {args.io_folder}: no such folder")
     if not 0 <= args.port <= 65535:
         raise ConfigError(f"--port {args.port}: give 0 (any free port) to 65535")
     if args.token is not None and len(args.token) < 8:
@@ -21,7 +23,8 @@ def _cmd_gui(args) -> int:
         raise ConfigError(f"--rate {args.rate}: give 1 to 200 updates per second")
     config = GuiConfig(host=args.host, port=args.port, token=args.token, system=args.system,
                        ssp_folder=os.path.abspath(args.ssp_folder) if args.ssp_folder else None, rate=args.rate,
-                       recordings=os.path.abspath(args.recordings))
+                       recordings=os.path.abspath(args.recordings),
+                       io_folder=os.path.abspath(args.io_folder) if args.io_folder else None)
     if os.path.exists(config.recordings) and not os.path.isdir(config.recordings):
         raise ConfigError(f"--recordings {args.recordings}: not a folder")
     try:
@@ -45,5 +48,7 @@ def register(sub) -> None:
     p.add_argument("--recordings", metavar="DIR", default="recordings",
                    help="the folder the page records into and plays and compares from (default ./recordings; "
                    "made on the first recording)")
+    p.add_argument("--io-folder", metavar="DIR", help="where the I/O view reads and saves mapping files (default: "
+                   "the folder of the system's file)")
     p.add_argument("--rate", type=float, default=30.0, help="live updates per second (default 30)")
     p.set_defaults(handler=_cmd_gui)

@@ -2,6 +2,7 @@
 
     rtcosim io SYSTEM bench.yaml [--zenoh-config FILE] [--wait S]   until the run stops (Ctrl-C: stop them)
     rtcosim io status [--system NAME]        each endpoint's rates, last packet age, stale and bad counts
+                                             (from the RTDB, where every bridge publishes them)
     rtcosim io check bench.yaml [--system NAME]   every problem of a mapping file (and against a running system)
 
 ``rtcosim run SYSTEM --io bench.yaml`` starts ``rtcosim io`` as a child process with the
@@ -65,6 +66,7 @@ def _cmd_run(args) -> int:
         try:
             try:
                 bridge = Bridge(db, bench, zenoh_config=args.zenoh_config)
+                bridge.command = "rtcosim io"  # SIGTERM stops it cleanly (the GUI's apply relies on it)
                 bridge.start()
             except BridgeError:
                 if args.stop_run_on_error:
@@ -111,12 +113,13 @@ def _cmd_status(args) -> int:
     for st in found:
         print(f"system {st['system']}  tick {st['tick']}  state {st['state']}  bridges of {st['mapping']} "
               f"(pid {st['pid']})")
-        print(f"  {'endpoint':<16} {'type':<6} {'rate [Hz]':>10} {'rx':>8} {'tx':>8} {'last rx':>10} "
-              f"{'stale':>5} {'bad':>5} {'dropped':>7}  where")
+        print(f"  {'endpoint':<16} {'type':<6} {'rate [Hz]':>10} {'rx/s':>8} {'tx/s':>8} {'rx':>8} {'tx':>8} "
+              f"{'last rx':>10} {'stale':>5} {'bad':>5} {'dropped':>7}  where")
         for ep in st["endpoints"]:
             rates = ",".join(f"{r:g}" for r in ep["rates_hz"]) or "-"
             where = ep.get("bound") or ep.get("send_to") or ep.get("channel") or ",".join(ep.get("locators", []))
-            print(f"  {ep['name']:<16} {ep['type']:<6} {rates:>10} {ep['rx']:>8} {ep['tx']:>8} "
+            print(f"  {ep['name']:<16} {ep['type']:<6} {rates:>10} {ep.get('rx_hz', 0):>8.1f} "
+                  f"{ep.get('tx_hz', 0):>8.1f} {ep['rx']:>8} {ep['tx']:>8} "
                   f"{_age(ep['last_rx_age']):>10} {ep['stale_count']:>5} {ep['bad']:>5} {ep['dropped']:>7}  {where}"
                   + (f"\n  {'':<16} stale now: {', '.join(ep['stale'])}" if ep["stale"] else "")
                   + (f"\n  {'':<16} last bad: {ep['last_bad']}" if ep.get("last_bad") else ""))
@@ -157,12 +160,16 @@ def _cmd_io(args) -> int:
 class _WithRun:
     """The bridges of ``rtcosim run --io``: a child ``rtcosim io`` attaching by the run's name."""
 
-    def __init__(self, mapping: str, name: str, *, rtdb: bool = True):
-        from io_clients.bridges import load_mapping
+    def __init__(self, mapping: str, name: str, *, rtdb: bool = True, plan=None):
+        from io_clients.bridges import load_mapping, resolve
 
         if not rtdb:
             raise BridgeError("--io needs the run's database; drop --no-rtdb")
-        load_mapping(mapping)  # the file's own problems stop the run before it starts
+        bench = load_mapping(mapping)  # the file's own problems stop the run before it starts
+        if plan is not None:  # and so do its problems against the system (signals, units, rates)
+            from orchestrator.api import catalog_of
+
+            resolve(bench, catalog_of(plan))
         self.proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "io", name, mapping, "--wait", "120",
                                       "--stop-run-on-error"], stdin=subprocess.DEVNULL,
                                      env={**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)})
@@ -180,8 +187,8 @@ class _WithRun:
                 self.proc.wait()
 
 
-def start_with_run(mapping: str, name: str, *, rtdb: bool = True) -> _WithRun:
-    return _WithRun(mapping, name, rtdb=rtdb)
+def start_with_run(mapping: str, name: str, *, rtdb: bool = True, plan=None) -> _WithRun:
+    return _WithRun(mapping, name, rtdb=rtdb, plan=plan)
 
 
 def register(sub) -> None:
