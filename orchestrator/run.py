@@ -254,9 +254,9 @@ def run_plan(plan: SystemPlan, options: RunOptions = RunOptions(), *, on_chunk=N
         _end_observers(started, None, {}, errors)
         raise KeyboardInterrupt from None
     except BaseException as exc:
-        stats = _stats(plan, db.stats_rows) if db is not None and db.stats_rows is not None else {}
+        stats = _stats(plan, db.stats_rows) if db is not None and db.stats_rows is not None and db.intact else {}
         _end_observers(started, None, stats, errors)
-        if db is not None and db.header is not None:
+        if db is not None and db.header is not None and db.intact:
             db.header["run_state"] = L.FAILED
         if isinstance(exc, RtcosimError):
             exc.stats = stats  # the statistics so far, for the report of a failed run

@@ -347,7 +347,27 @@ class Database:
     def _live(self):
         if self._closed:
             raise RtdbError(f"database of system '{self.name}' is closed")
+        if not self.intact:
+            raise RtdbError(f"{self.path}: the database file of system '{self.name}' was truncated by another "
+                            "process; it can no longer be read or written (a run stops; start it again)")
         return self.header
+
+    @property
+    def intact(self) -> bool:
+        """Whether the file still backs the whole mapping. A mapping whose file was truncated
+        (by any process of this user, or root) faults (SIGBUS) on the first access past the
+        new end: every access goes through ``_live``, which checks this first (one fstat)."""
+        if self._fd < 0 or self._closed:
+            return not self._closed
+        try:
+            return os.fstat(self._fd).st_size >= len(self._mm)
+        except (OSError, ValueError):
+            return False
+
+    @property
+    def live(self):
+        """The header, after the checks of every access (closed, truncated: RtdbError)."""
+        return self._live()
 
     # ---- writing (clients) --------------------------------------------------------------------------
     def _enqueue(self, kind: int, sig: SignalInfo | None, raw) -> None:

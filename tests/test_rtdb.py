@@ -16,7 +16,7 @@ import pytest
 import rtdb
 from orchestrator.errors import RtdbError
 from rtdb import layout as L
-from tests.test_cli import component, rtcosim, write_ssd
+from tests.test_cli import component, read_csv, rtcosim, write_ssd
 
 
 def start_run(ssd, *args):
@@ -336,3 +336,28 @@ def test_wait_for_tick_blocks_until_the_next_publication_and_never_spins(live, w
     assert time.process_time() - cpu0 < 0.1  # slept: a poll or a spin would have burnt the second
     db.resume()
     assert db.wait_for_tick(held, timeout=5.0) > held
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_truncated_database_stops_the_run_with_a_message_not_a_bus_error(live, tmp_path, workers):
+    """Truncating the live file (root, or the same user, can) used to kill the run and its
+    clients with "Bus error": now the clients refuse in one line, and the run stops naming
+    the file, the rows it had fed kept."""
+    out = tmp_path / "out.csv"
+    proc, db = live("--workers", workers, "--out", out)
+    db.wait_state("running", timeout=20)
+    db.wait_for_tick(db.snapshot().tick + 200, timeout=10)
+    path = db.path
+    os.truncate(path, 4096)
+    assert not db.intact
+    with pytest.raises(RtdbError, match="was truncated by another process"):
+        db.snapshot()
+    get = rtcosim("get", "--system", db.name, "cnt.count")
+    assert get.returncode != 0 and "Bus error" not in get.stderr and get.stderr.count("\n") == 1, get.stderr
+    proc.wait(timeout=30)
+    err = proc.stderr.read()
+    assert proc.returncode not in (0, -signal.SIGBUS) and "Traceback" not in err, err
+    assert "was truncated by another process" in err and path in err, err
+    rows = read_csv(out)
+    counts = [int(float(r["cnt.count"])) for r in rows]
+    assert len(rows) > 100 and counts == list(range(counts[0], counts[0] + len(rows)))  # every tick, no gap

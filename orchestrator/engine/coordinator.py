@@ -168,7 +168,7 @@ class Feeder:
 
     def feed(self, final_tick: int | None = None) -> None:
         db = self.db
-        head = int(db.header["history_head"])
+        head = int(db.live["history_head"])  # checked: the file may have been truncated under us
         if head > self.next_row and not self.rows:
             self.next_row = head  # nobody takes rows: nothing to copy (the hot path of a bare run)
             if self.on_consumed is not None:
@@ -189,7 +189,7 @@ class Feeder:
                 self.next_row += take
                 if self.on_consumed is not None:
                     self.on_consumed(self.next_row)
-        head_ev = int(db.header["event_head"])
+        head_ev = int(db.live["event_head"])
         if head_ev > self.n_events:
             evs = db.events()
             fresh = evs[len(evs) - min(len(evs), head_ev - self.n_events):]
