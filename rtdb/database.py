@@ -357,7 +357,7 @@ class Database:
         """Whether the file still backs the whole mapping. A mapping whose file was truncated
         (by any process of this user, or root) faults (SIGBUS) on the first access past the
         new end: every access goes through ``_live``, which checks this first (one fstat)."""
-        if self._fd < 0 or self._closed:
+        if self._fd < 0 or self._closed or self.path is None:  # private memory: no file to truncate
             return not self._closed
         try:
             return os.fstat(self._fd).st_size >= len(self._mm)

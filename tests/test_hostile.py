@@ -190,3 +190,24 @@ def test_mapping_files_that_are_not_text_or_absurdly_deep_are_one_line_errors(be
     out = run_cli(["io", "check", f])
     judge(out)
     assert out.code == 2 and words in out.stderr and str(f) in out.stderr, out.describe()
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e400"])
+def test_a_non_finite_parameter_is_refused_not_reported_as_an_algebraic_loop(bench, tmp_path, value):
+    """A NaN parameter in a system with no loop was reported as an algebraic loop "around the
+    loop g" (NaN never equals itself, so the initial values never 'settled')."""
+    out = _run(bench, "--param", f"g.k={value}", "--workers", "0", "--no-rtdb")
+    assert out.code == 2 and "'g.k'" in out.stderr and "is not a finite number" in out.stderr, out.describe()
+    assert "algebraic loop" not in out.stderr
+    import shutil
+
+    from tests.test_cli import component, write_ssd
+
+    for fmu in ("Counter.fmu", "Gain.fmu"):
+        shutil.copy(bench.folder / fmu, tmp_path / fmu)
+    ssd = write_ssd(tmp_path, "nanfile", [component("c", "Counter.fmu"),
+                                          component("g", "Gain.fmu", params={"k": "NaN"})],
+                    [("c", "ramp", "g", "u")], h=0.1, stop=0.5)
+    out = run_cli(["validate", ssd])
+    judge(out)
+    assert out.code == 2 and "'g.k' = nan is not a finite number" in out.stderr, out.describe()

@@ -359,7 +359,8 @@ class Engine:
             if group.coordinator:
                 snapshot = (self.f64.copy(), self.i64.copy())
                 settled = not any_transfers or (previous is not None and np.array_equal(snapshot[1], previous[1])
-                                                and np.allclose(snapshot[0], previous[0], rtol=SETTLE_RTOL, atol=0.0))
+                                                and np.allclose(snapshot[0], previous[0], rtol=SETTLE_RTOL, atol=0.0,
+                                                                equal_nan=True))
                 changing_prev, previous = previous, snapshot
                 if not settled:
                     for comp in plan.components:

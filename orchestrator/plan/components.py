@@ -101,6 +101,9 @@ class _Assigner:
         except (ValueError, UnitError) as exc:
             problems.append(f"{origin}: '{comp}.{name}': {exc}")
             return
+        if not _finite(val):  # NaN or inf into an FMU is not a value (it settled as an "algebraic loop")
+            problems.append(f"{origin}: '{comp}.{name}' = {value!r} is not a finite number; give a finite value")
+            return
         self.assigned.append((var, val))
         self.origins.append(origin)
 
@@ -134,7 +137,11 @@ class _Assigner:
         except (ValueError, UnitError) as exc:
             self.problems.append(f"{where}: {exc}")
             return
-        self.assigned.append((var, tuple(x * f + o for x in val) if var.is_array else val * f + o))
+        val = tuple(x * f + o for x in val) if var.is_array else val * f + o
+        if not _finite(val):
+            self.problems.append(f"{where}: {text!r} is not a finite number; give a finite value")
+            return
+        self.assigned.append((var, val))
         self.origins.append(origin)
 
 
@@ -149,6 +156,14 @@ def _parameters(comp, d, vars_, units, sources: ParameterSources, where, problem
     for name, text in sources.cli_by_comp.get(comp.name, []):
         a.assign_text(name, text, f"--param {comp.name}.{name}")
     return tuple(a.assigned), tuple(a.origins)
+
+
+def _finite(val) -> bool:
+    """Whether a Float value (or every element of an array) is finite; other types are."""
+    import math
+
+    vals = val if isinstance(val, tuple) else (val,)
+    return all(not isinstance(x, float) or math.isfinite(x) for x in vals)
 
 
 def _is_number(token: str) -> bool:
