@@ -28,6 +28,21 @@ static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2S
     (void)e; (void)n; (void)s; (void)c; (void)m;
 }
 
+/* The measured loop, a function of its own so that callgrind can count it alone
+ * (benchmarks/overhead.py --callgrind, --toggle-collect=run_steps). */
+static __attribute__((noinline)) void run_steps(fmu_t *fmus, int n, int (*links)[4], int m, long steps, double h) {
+    for (long s = 0; s < steps; s++) {
+        double t = (double)s * h;
+        for (int i = 0; i < m; i++) fmus[links[i][0]].in[links[i][1]] = fmus[links[i][2]].out[links[i][3]];
+        for (int i = 0; i < n; i++) {
+            fmu_t *u = &fmus[i];
+            if (u->n_in) u->setReal(u->c, u->vin, (size_t)u->n_in, u->in);
+            u->doStep(u->c, t, h, fmi2True);
+            if (u->n_out) u->getReal(u->c, u->vout, (size_t)u->n_out, u->out);
+        }
+    }
+}
+
 int main(int argc, char **argv) {
     if (argc < 4) return 2;
     FILE *f = fopen(argv[1], "r");
@@ -67,16 +82,7 @@ int main(int argc, char **argv) {
     fclose(f);
     struct timespec a, b;
     clock_gettime(CLOCK_MONOTONIC, &a);
-    for (long s = 0; s < steps; s++) {
-        double t = (double)s * h;
-        for (int i = 0; i < m; i++) fmus[links[i][0]].in[links[i][1]] = fmus[links[i][2]].out[links[i][3]];
-        for (int i = 0; i < n; i++) {
-            fmu_t *u = &fmus[i];
-            if (u->n_in) u->setReal(u->c, u->vin, (size_t)u->n_in, u->in);
-            u->doStep(u->c, t, h, fmi2True);
-            if (u->n_out) u->getReal(u->c, u->vout, (size_t)u->n_out, u->out);
-        }
-    }
+    run_steps(fmus, n, links, m, steps, h);
     clock_gettime(CLOCK_MONOTONIC, &b);
     double ns = ((double)(b.tv_sec - a.tv_sec) * 1e9 + (double)(b.tv_nsec - a.tv_nsec)) / (double)steps;
     printf("%.1f\n", ns);

@@ -12,9 +12,13 @@ the previous tick (the stepping contract).
   rtcosim           : Engine.advance over the same system (compiled tick loop)
 
 Each figure is the median over repeated blocks, all measured in this one run; the
-headline is rtcosim's cost as a ratio of (a), the floor for Python code.
+headline is rtcosim's cost as a ratio of (c), the floor of the calls themselves.
 
-    python benchmarks/overhead.py [--quick]
+--callgrind also counts the instructions per macro step of rtcosim's compiled loop
+(tl_run) and of the C floor under valgrind's callgrind (20 FMUs): a figure that does not
+depend on the machine's load, split into the FMUs' own code and the loop's.
+
+    python benchmarks/overhead.py [--quick] [--callgrind]
 """
 from __future__ import annotations
 
@@ -160,7 +164,7 @@ def python_fmpy_loop(system: SystemStructure):
     return run
 
 
-def c_loop(system: SystemStructure, steps: int, repeats: int) -> float:
+def _c_floor_plan(system: SystemStructure) -> tuple[Path, Path, list]:
     exe = Path(tempfile.gettempdir()) / "rtcosim_c_floor"
     subprocess.run(["gcc", "-O2", f"-I{fmi_headers_dir()}", "-o", str(exe), str(ROOT / "benchmarks" / "c_floor.c"),
                     "-ldl"], check=True)
@@ -176,6 +180,11 @@ def c_loop(system: SystemStructure, steps: int, repeats: int) -> float:
     lines += [f"{a} {b} {c} {d}" for a, b, c, d in links]
     plan = Path(tempfile.mkstemp(suffix=".plan")[1])
     plan.write_text("\n".join(lines) + "\n")
+    return exe, plan, exs
+
+
+def c_loop(system: SystemStructure, steps: int, repeats: int) -> float:
+    exe, plan, _keep = _c_floor_plan(system)
     results = [float(subprocess.run([str(exe), str(plan), str(steps), str(H)], capture_output=True, text=True,
                                     check=True).stdout) for _ in range(repeats)]
     return statistics.median(results)
@@ -193,9 +202,57 @@ def rtcosim_loop(system: SystemStructure):
     return run
 
 
+_CALLGRIND_RTCOSIM = """
+import sys
+sys.path.insert(0, {root!r})
+from benchmarks.overhead import rtcosim_loop, ring, build_test_fmus, ROOT
+run = rtcosim_loop(ring({n}, build_test_fmus(ROOT / "build" / "test-fmus")))
+run({steps})
+"""
+
+
+def _callgrind(cmd: list[str], toggle: str) -> dict[str, int]:
+    """Instructions (Ir) inside ``toggle`` and its callees, split by object file."""
+    out = Path(tempfile.mkstemp(suffix=".callgrind")[1])
+    subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", f"--toggle-collect={toggle}",
+                    *cmd], check=True, capture_output=True)
+    report = subprocess.run(["callgrind_annotate", "--inclusive=no", str(out)], capture_output=True, text=True,
+                            check=True).stdout
+    by_object: dict[str, int] = {}
+    for line in report.splitlines():
+        parts = line.split()
+        if len(parts) >= 3 and parts[0].replace(",", "").isdigit() and parts[-1].startswith("["):
+            obj = Path(parts[-1].strip("[]")).name
+            by_object[obj] = by_object.get(obj, 0) + int(parts[0].replace(",", ""))
+    out.unlink()
+    return by_object
+
+
+def callgrind_counts(n: int, steps: int) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((rtcosim loop, its FMU share), (C floor, its FMU share)) in instructions per macro step."""
+    import shutil
+
+    if not shutil.which("valgrind"):
+        raise SystemExit("--callgrind needs valgrind (apt-get install valgrind)")
+    fmus = build_test_fmus(ROOT / "build" / "test-fmus")
+    system = ring(n, fmus)
+    script = Path(tempfile.mkstemp(suffix=".py")[1])
+    script.write_text(_CALLGRIND_RTCOSIM.format(root=str(ROOT), n=n, steps=steps))
+    rt = _callgrind([sys.executable, str(script)], "tl_run")  # one run() call: exactly `steps` ticks
+    exe, plan, _keep = _c_floor_plan(system)
+    c = _callgrind([str(exe), str(plan), str(steps), str(H)], "run_steps")
+
+    def split(by_object):
+        fmu = sum(v for k, v in by_object.items() if k in ("Integrator.so", "Gain.so"))
+        return sum(by_object.values()) / steps, fmu / steps
+    return split(rt), split(c)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer steps (finishes within 60 s)")
+    ap.add_argument("--callgrind", action="store_true",
+                    help="also count instructions per macro step under valgrind (load-independent; minutes)")
     args = ap.parse_args()
     steps, repeats = (4000, 5) if args.quick else (20000, 9)
     fmus = build_test_fmus(ROOT / "build" / "test-fmus")
@@ -212,8 +269,13 @@ def main() -> None:
     for n, a, b, c, r in rows:
         print(f"{n:>5} {a / 1e3:>14.2f} {b / 1e3:>12.2f} {c / 1e3:>9.3f} {r / 1e3:>11.3f} {r / a:>12.3f} {r / c:>12.2f}")
     print(f"(median of {repeats} blocks; per macro step; every FMU steps each tick)")
+    if args.callgrind:
+        (rt_ir, rt_fmu), (c_ir, c_fmu) = callgrind_counts(20, 1000)
+        print(f"instructions per macro step (callgrind, 20 FMUs): rtcosim {rt_ir:,.0f} (FMUs {rt_fmu:,.0f}, "
+              f"loop {rt_ir - rt_fmu:,.0f}); C floor {c_ir:,.0f} (FMUs {c_fmu:,.0f}, loop {c_ir - c_fmu:,.0f}); "
+              f"ratio {rt_ir / c_ir:.2f}")
     n, a, b, c, r = rows[-1]
-    print(f"headline: overhead ratio vs ctypes floor (20 FMUs) = {r / a:.3f}")
+    print(f"headline: overhead ratio vs C floor (20 FMUs) = {r / c:.2f}")
 
 
 if __name__ == "__main__":

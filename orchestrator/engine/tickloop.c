@@ -293,9 +293,10 @@ static const io_fn GET3[TL_WIRE_COUNT] = {get3_f64, get3_f32, get3_i8, get3_u8, 
 static const size_t WIRE_SIZE[TL_WIRE_COUNT] = {8, 4, 1, 1, 2, 2, 4, 4, 8, 8, sizeof(bool), 4, sizeof(char *)};
 
 /* ---- doStep adapters: map each version's way of ending a run onto TL_ST_TERMINATED ---- */
-static int step2(slave_t *s, double t, double h, double *last) {
-    int st = ((fmi2_dostep_t)s->fn_step)(s->inst, t, h, 1);
-    if (st == TL_ST_DISCARD && s->fn_bstat) {
+/* An FMI 2 doStep returned Discard: did the FMU terminate (fmi2Terminated)? */
+static int step2_discarded(slave_t *s, double t, double *last) {
+    int st = TL_ST_DISCARD;
+    if (s->fn_bstat) {
         int32_t terminated = 0;
         if (((fmi2_boolstat_t)s->fn_bstat)(s->inst, 3 /* fmi2Terminated */, &terminated) == 0 && terminated) {
             *last = t;
@@ -304,6 +305,11 @@ static int step2(slave_t *s, double t, double h, double *last) {
         }
     }
     return st;
+}
+
+static int step2(slave_t *s, double t, double h, double *last) {
+    int st = ((fmi2_dostep_t)s->fn_step)(s->inst, t, h, 1);
+    return st == TL_ST_DISCARD ? step2_discarded(s, t, last) : st;
 }
 
 static int step3(slave_t *s, double t, double h, double *last) {
@@ -527,7 +533,7 @@ const char *tl_get_str(const engine_t *e, int64_t slot) {
 }
 
 /* ---- the two phases of a tick boundary --------------------------------------------- */
-static void transfer(engine_t *e, const xfer_t *list, int count);
+static inline __attribute__((always_inline)) void transfer(engine_t *e, const xfer_t *list, int count);
 
 static void commit_slave(engine_t *e, slave_t *s) {
     for (int j = 0; j < s->n_out; j++) {
@@ -550,7 +556,7 @@ static void commit_slave(engine_t *e, slave_t *s) {
         }
     }
     s->commit_tick = -1;
-    transfer(e, s->px, s->n_px);
+    if (s->n_px) transfer(e, s->px, s->n_px);
 }
 
 void tl_commit(engine_t *e, int64_t n) {
@@ -616,9 +622,13 @@ int64_t tl_rec_take(engine_t *e) {
     return n;
 }
 
-static void transfer(engine_t *e, const xfer_t *list, int count) {
+static inline __attribute__((always_inline)) void transfer(engine_t *e, const xfer_t *list, int count) {
     for (int j = 0; j < count; j++) {
         const xfer_t *x = &list[j];
+        if (x->kind == TL_X_LIN_F64) { /* the common case, ahead of the switch */
+            if (!e->forced_f64[x->dst]) e->f64[x->dst] = e->f64[x->src] * x->factor + x->offset;
+            continue;
+        }
         switch (x->kind) {
         case TL_X_LIN_F64:
             if (!e->forced_f64[x->dst]) e->f64[x->dst] = e->f64[x->src] * x->factor + x->offset;
@@ -661,25 +671,51 @@ static bool reached_step_end(const engine_t *e, const slave_t *s, int64_t n, dou
     return d <= tol && d >= -tol;
 }
 
-static int start_slave(engine_t *e, slave_t *s, int64_t n) {
+/* The FMI 2 Float64 batches and the FMI 2 doStep are the common case: called directly
+ * (inlined) rather than through the adapter pointer; any other adapter goes through it. */
+static inline __attribute__((always_inline)) int call_batch(batch_t *b, engine_t *e, void *inst) {
+    if (b->call == set2_f64) {
+        double *w = (double *)b->wire_buf;
+        const double *store = e->f64;
+        for (int64_t i = 0; i < b->n; i++) w[i] = store[b->slots[i]];
+        return ((fmi2_io_t)b->fn)(inst, b->vrs, (size_t)b->n, w);
+    }
+    if (b->call == get2_f64) { /* Float64 on the wire and in the store: straight into pending */
+        return ((fmi2_io_t)b->fn)(inst, b->vrs, (size_t)b->n, b->pending);
+    }
+    return b->call(b, e, inst);
+}
+
+/* Step slave s from tick n. *clock holds the time of the last clock read (the end of
+ * the previous step, or the start of the tick) and is advanced to the end of this one:
+ * one clock read per step, and the step's cost (inputs, doStep, outputs) is the gap
+ * between the two reads. */
+static int start_slave(engine_t *e, slave_t *s, int64_t n, int64_t *clock) {
     int st;
     for (int j = 0; j < s->n_in; j++)
-        if ((st = s->in[j].call(&s->in[j], e, s->inst)) > TL_ST_WARNING) return st;
+        if ((st = call_batch(&s->in[j], e, s->inst)) > TL_ST_WARNING) return st;
     double t = e->t0 + (double)n * e->h; /* from the tick count, never summed */
     double last = t;
-    int64_t t0 = now_ns();
-    st = s->step(s, t, (double)s->k * e->h, &last);
-    int64_t cost = now_ns() - t0;
+    double hk = (double)s->k * e->h;
+    if (s->step == step2) { /* FMI 2: the direct call; only a Discard needs the adapter */
+        st = ((fmi2_dostep_t)s->fn_step)(s->inst, t, hk, 1);
+        if (st == TL_ST_DISCARD) st = step2_discarded(s, t, &last);
+    } else {
+        st = s->step(s, t, hk, &last);
+    }
+    e->fail_last_time = last;
+    bool ended = st == TL_ST_TERMINATED && reached_step_end(e, s, n, last);
+    if (st > TL_ST_WARNING && !ended) return st;
+    for (int j = 0; j < s->n_out; j++)
+        if ((st = call_batch(&s->out[j], e, s->inst)) > TL_ST_WARNING) return st;
+    int64_t now = now_ns();
+    int64_t cost = now - *clock;
+    *clock = now;
     if (e->stats) stat_add(&e->stats[1 + (s - e->s)], cost);
     s->cost_last_ns = cost;
     s->cost_total_ns += cost;
     if (cost > s->cost_max_ns) s->cost_max_ns = cost;
     s->steps++;
-    e->fail_last_time = last;
-    bool ended = st == TL_ST_TERMINATED && reached_step_end(e, s, n, last);
-    if (st > TL_ST_WARNING && !ended) return st;
-    for (int j = 0; j < s->n_out; j++)
-        if ((st = s->out[j].call(&s->out[j], e, s->inst)) > TL_ST_WARNING) return st;
     s->commit_tick = n + s->k;
     if (ended) { /* the completed step commits as usual; the run ends at its end tick */
         s->ended = 1;
@@ -727,7 +763,7 @@ void tl_finish(engine_t *e, int64_t n) {
 }
 
 static inline bool due(const engine_t *e, const slave_t *s, int64_t n) {
-    return n % s->k == 0 && n + s->k <= e->n_end && !s->ended;
+    return (s->k == 1 || n % s->k == 0) && n + s->k <= e->n_end && !s->ended;
 }
 
 /* The snapshot of tick n: committed outputs of n plus the inputs fed at n. */
@@ -794,38 +830,63 @@ void tl_set_stats(engine_t *e, tl_stats_row_t *rows, int64_t *ticks_done, int64_
     e->misses = misses;
 }
 
-/* Start every slave due at tick n: first all their connection transfers (they read
- * only committed values and write only inputs, so doing them together changes
- * nothing), then the snapshot of tick n, then set inputs, doStep and get outputs.
- * Returns 0, or the failing status (fail_* say who). */
-int32_t tl_start(engine_t *e, int64_t n) {
+static inline bool due(const engine_t *e, const slave_t *s, int64_t n);
+
+static inline void transfers_due(engine_t *e, int from, int64_t n) {
+    for (int i = from; i < e->n_slaves; i++)
+        if (e->s[i].n_x && due(e, &e->s[i], n)) transfer(e, e->s[i].x, e->s[i].n_x);
+}
+
+/* Start every slave due at tick n: connection transfers into their inputs, the snapshot
+ * of tick n, then set inputs, doStep and get outputs. Every transfer reads only
+ * committed values and writes only inputs, and every step writes only its slave's
+ * pending buffer, so neither their order nor the snapshot's place among them changes
+ * any value. With other workers, all transfers and the snapshot come first, then the
+ * release of tick n, then the steps; alone, each slave's transfers come right before
+ * its step (one pass over the slaves) and the snapshot after the last one (also when a
+ * step fails: the snapshot is the same). *clock: see start_slave. Returns 0, or the
+ * failing status (fail_* say who). */
+static int32_t start_tick(engine_t *e, int64_t n, int64_t *clock) {
     if (e->n_prof) apply_profiles(e, n);
-    for (int i = 0; i < e->n_slaves; i++)
-        if (due(e, &e->s[i], n)) transfer(e, e->s[i].x, e->s[i].n_x);
-    tl_snapshot(e, n);
-    if (e->sync) { /* release tick n to the other workers */
-        __atomic_store_n(&e->sync->go, n, __ATOMIC_RELEASE);
-        bump(&e->sync->go_futex, &e->sync->go_waiters);
+    sync_t *y = e->sync;
+    if (y) {
+        transfers_due(e, 0, n);
+        tl_snapshot(e, n);
+        __atomic_store_n(&y->go, n, __ATOMIC_RELEASE); /* release tick n to the other workers */
+        bump(&y->go_futex, &y->go_waiters);
+        *clock = now_ns();
     }
     for (int i = 0; i < e->n_slaves; i++) {
         slave_t *s = &e->s[i];
-        if (!due(e, s, n) || !s->inst) continue;
-        if (e->sync) {
-            e->sync->w[e->me].cur_slave = i;
-            e->sync->w[e->me].cur_tick = n;
-            e->sync->w[e->me].step_started_ns = now_ns();
+        if (!due(e, s, n)) continue;
+        if (!y && s->n_x) transfer(e, s->x, s->n_x);
+        if (!s->inst) continue;
+        if (y) {
+            y->w[e->me].cur_slave = i;
+            y->w[e->me].cur_tick = n;
+            y->w[e->me].step_started_ns = *clock;
         }
-        int st = start_slave(e, s, n);
-        if (e->sync) e->sync->w[e->me].step_started_ns = 0;
+        int st = start_slave(e, s, n, clock);
+        if (y) y->w[e->me].step_started_ns = 0;
         if (st != TL_ST_OK) {
             e->fail_slave = i;
             e->fail_status = st;
             e->fail_tick = n;
+            if (!y) {
+                transfers_due(e, i + 1, n);
+                tl_snapshot(e, n);
+            }
             return st;
         }
     }
-    if (e->sync) __atomic_store_n(&e->sync->w[e->me].progress, n, __ATOMIC_RELEASE);
+    if (y) __atomic_store_n(&y->w[e->me].progress, n, __ATOMIC_RELEASE);
+    else tl_snapshot(e, n);
     return TL_ST_OK;
+}
+
+int32_t tl_start(engine_t *e, int64_t n) {
+    int64_t clock = now_ns();
+    return start_tick(e, n, &clock);
 }
 
 /* Run from tick n_from (whose commit phase is already done) towards n_to.
@@ -835,13 +896,15 @@ int32_t tl_start(engine_t *e, int64_t n) {
  * failing or terminating step (see tl_fail). */
 int64_t tl_run(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *attention) {
     int64_t n = n_from;
+    int64_t clock = now_ns(); /* the end of one tick is the start of the next */
     while (n < n_to) {
-        int64_t t0 = now_ns();
-        if (tl_start(e, n) != TL_ST_OK) return TL_RUN_FAILED;
+        int64_t t0 = clock;
+        if (start_tick(e, n, &clock) != TL_ST_OK) return TL_RUN_FAILED;
         n++;
         tl_commit(e, n);
         if (wait_remote_commits(e, n)) { take_remote_fail(e); return TL_RUN_FAILED; }
-        if (e->stats) stat_add(e->stats, now_ns() - t0);
+        clock = now_ns();
+        if (e->stats) stat_add(e->stats, clock - t0);
         if (e->ticks_done) *e->ticks_done = n;
         if (ended_at(e, n)) return TL_RUN_FAILED;
         if (attention && *attention) break;
@@ -871,8 +934,9 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
          * a virtual machine is tens of microseconds, which a sleep alone would add to
          * every turnaround. The spin is bounded by spin_ns (a few % of one core). */
         sleep_until(release - spin_ns);
-        while (now_ns() < release) {}
-        if (tl_start(e, n) != TL_ST_OK) return TL_RUN_FAILED;
+        int64_t clock;
+        while ((clock = now_ns()) < release) {}
+        if (start_tick(e, n, &clock) != TL_ST_OK) return TL_RUN_FAILED;
         n++;
         tl_commit(e, n);
         if (wait_remote_commits(e, n)) { take_remote_fail(e); return TL_RUN_FAILED; }
@@ -947,13 +1011,14 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
             sleep_until(y->rt_wall0 + (n - y->rt_n0) * y->rt_period - y->rt_spin);
         }
         if (wait_ge(e, &y->go, n, &y->go_futex, &y->go_waiters, false)) return TL_RUN_FAILED;
+        int64_t clock = now_ns();
         for (int i = 0; i < e->n_slaves; i++) {
             slave_t *s = &e->s[i];
             if (!s->inst || !due(e, s, n)) continue;
             me->cur_slave = i;
             me->cur_tick = n;
-            me->step_started_ns = now_ns();
-            int st = start_slave(e, s, n);
+            me->step_started_ns = clock;
+            int st = start_slave(e, s, n, &clock);
             me->step_started_ns = 0;
             if (st != TL_ST_OK) {
                 me->fail_slave = i;
