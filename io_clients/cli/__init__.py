@@ -11,7 +11,7 @@ import sys
 from orchestrator.errors import RtcosimError, ValidationError
 
 COMMAND_MODULES = ["io_clients.cli.system", "io_clients.cli.clients", "io_clients.cli.data",
-                   "io_clients.cli.recording", "io_clients.cli.io", "io_clients.cli.gui"]
+                   "io_clients.cli.recording", "io_clients.cli.io", "io_clients.cli.gui", "io_clients.cli.doctor"]
 
 
 def build_parser() -> argparse.ArgumentParser:
