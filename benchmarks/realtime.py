@@ -1,16 +1,25 @@
-"""The bundled vehicle in real time at a 1 ms base step: deadline misses and tick turnaround.
+"""The bundled vehicle in real time at a 1 ms base step, against the machine's own floor.
 
 Runs ssp_configs/vehicle.ssp (built by `rtcosim build`) with the step-steer scenario,
-paced to the monotonic clock, for 60 s (--quick: 20 s), in one worker process (the
-default layout) and in two. Turnaround is completion minus release of each tick; the
-target is no missed deadline and p99.9 below half the step (500 us). For comparison the
-same run without pacing gives the cost of a tick, and an empty C loop with the same
-pacing (benchmarks/pacer_floor.c), run at the same time as a second process, gives
-what this machine itself achieves: on a virtual machine whose vCPUs the host
-preempts, even a loop that does nothing misses deadlines, and those misses are not
-rtcosim's.
+paced to the monotonic clock, in one worker process and in two, each with a recorder
+(an observer taking every tick, the lossless history consumer) and a client reading
+snapshots at 100 Hz attached. Turnaround is completion minus release of each tick.
+
+The floor is what this machine achieves with no work at all: an empty loop with the
+same pacing (benchmarks/pacer_floor.c: absolute releases, timer slack 1 ns, the same
+spin margin), measured the same way for every layout:
+  alone      before the run, with nothing else of ours on the machine;
+  beside     during the run, as one more process (it shares the cores with the workers,
+             so it also shows what the run costs the machine);
+  interleaved before and after each run (a short burst each), to catch the drift of
+             the host's noise from minute to minute (the counts change tenfold per hour
+             on a shared virtual machine).
+The headline is the worst layout's misses over the floor's (alone, scaled to the
+same number of ticks; 1 miss when the floor had none, so the ratio stays finite):
 
     python benchmarks/realtime.py [--quick]
+
+The same run without pacing gives the cost of a tick (its median turnaround).
 """
 from __future__ import annotations
 
@@ -19,72 +28,161 @@ import os
 import subprocess
 import sys
 import tempfile
-from dataclasses import replace
+import threading
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from orchestrator.engine import realtime as rt  # noqa: E402
 from orchestrator.engine.scenario import load_scenario  # noqa: E402
 from orchestrator.fmubuild import build_tree  # noqa: E402
-from orchestrator.run import RunOptions, load_plan, run_plan  # noqa: E402
+from orchestrator.run import Observer, RunOptions, load_plan, run_plan  # noqa: E402
+
+PERIOD_NS = 1_000_000
 
 
-def vehicle_run(seconds: float, *, realtime: bool, workers: int):
+class CountingRecorder(Observer):
+    """Stands in for the recorder: takes every tick's row (losslessly) and counts them."""
+
+    every = 1
+    wants_rows = True
+
+    def __init__(self):
+        self.rows = 0
+
+    def on_start(self, db):
+        pass
+
+    def on_rows(self, ticks, f64, i64):
+        self.rows += len(ticks)
+
+    def on_events(self, events):
+        pass
+
+    def on_end(self, end, stats):
+        pass
+
+
+def snapshot_client(name: str, stop: threading.Event, rate_hz: float = 100.0) -> dict:
+    """A client attached to the run's RTDB reading a consistent snapshot at ``rate_hz``."""
+    from rtdb import attach
+
+    seen = {"snapshots": 0}
+
+    def body():
+        while not stop.is_set():
+            try:
+                db = attach(name)
+                break
+            except Exception:  # noqa: BLE001 - not published yet
+                time.sleep(0.01)
+        else:
+            return
+        with db:
+            nxt = time.monotonic()
+            while not stop.is_set():
+                try:
+                    db.snapshot()
+                    seen["snapshots"] += 1
+                except Exception:  # noqa: BLE001 - the run ended under us
+                    break
+                nxt += 1.0 / rate_hz
+                time.sleep(max(0.0, nxt - time.monotonic()))
+    seen["thread"] = threading.Thread(target=body, daemon=True)
+    seen["thread"].start()
+    return seen
+
+
+def vehicle_run(seconds: float, *, realtime: bool, workers: int, attached: bool):
     scenario = load_scenario(str(ROOT / "ssp_configs" / "scenarios" / "step_steer.json"))
     params = {**scenario.initial_inputs(), **dict(scenario.initial)}
     plan = load_plan(str(ROOT / "ssp_configs" / "vehicle.ssp"), stop_time=seconds, params=params)
-    options = RunOptions(realtime=realtime, workers=workers, name=f"rtbench{os.getpid()}",
+    name = f"rtbench{os.getpid()}w{workers}{int(realtime)}"
+    options = RunOptions(realtime=realtime, workers=workers, name=name,
                          profiles=tuple((s.name, tuple(p), tuple(v), hold) for s, p, v, hold in scenario.profiles(plan)))
-    return run_plan(plan, replace(options))
+    recorder = CountingRecorder()
+    stop = threading.Event()
+    client = snapshot_client(name, stop) if attached else None
+    try:
+        res = run_plan(plan, options, observers=[recorder] if attached else [])
+    finally:
+        stop.set()
+        if client:
+            client["thread"].join(2)
+    return res, recorder.rows, (client or {}).get("snapshots", 0)
 
 
-def pacer_floor(seconds: float, period_ns: int = 1_000_000, spin_ns: int = 30_000):
+_EXE: list[str] = []
+
+
+def _pacer_exe() -> str:
+    if not _EXE:
+        exe = os.path.join(tempfile.gettempdir(), f"rtcosim_pacer_floor{os.getpid()}")
+        subprocess.run(["gcc", "-O2", "-o", exe, str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
+        _EXE.append(exe)
+    return _EXE[0]
+
+
+def pacer_floor(seconds: float, spin_ns: int):
     """Start the empty paced loop for ``seconds``; returns a function that waits for it
-    and gives (median, p99, p99.9, max, misses)."""
-    exe = os.path.join(tempfile.gettempdir(), "rtcosim_pacer_floor")
-    subprocess.run(["gcc", "-O2", "-o", exe, str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
-    proc = subprocess.Popen([exe, str(period_ns), str(int(seconds * 1e9 / period_ns)), str(spin_ns)],
-                            stdout=subprocess.PIPE, text=True)
+    and gives its turnaround distribution (us) and misses."""
+    ticks = int(seconds * 1e9 / PERIOD_NS)
+    proc = subprocess.Popen([_pacer_exe(), str(PERIOD_NS), str(ticks), str(spin_ns)], stdout=subprocess.PIPE,
+                            text=True)
 
     def result():
         out, _ = proc.communicate()
         med, p99, p999, mx, misses = out.split()
-        return {"count": int(seconds * 1e9 / period_ns), "median": float(med), "p99": float(p99),
-                "p99.9": float(p999), "max": float(mx), "misses": int(misses)}
+        return {"count": ticks, "median": float(med), "p99": float(p99), "p99.9": float(p999), "max": float(mx),
+                "misses": int(misses)}
     return result
+
+
+def _merge(a: dict, b: dict) -> dict:
+    """Two floor bursts as one row: ticks and misses added, percentiles the worse."""
+    return {"count": a["count"] + b["count"], "misses": a["misses"] + b["misses"],
+            **{k: max(a[k], b[k]) for k in ("median", "p99", "p99.9", "max")}}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="20 s of real time instead of 60 s")
+    ap.add_argument("--quick", action="store_true", help="10 s of real time per layout instead of 60 s")
     args = ap.parse_args()
-    seconds = 20.0 if args.quick else 60.0
+    seconds = 10.0 if args.quick else 60.0
+    burst = 2.0 if args.quick else 10.0
     build_tree(ROOT)
-    rows = []
-    floors = []
-    for label, realtime, workers, secs in (("as fast as possible, 1 worker", False, 1, 10.0),
-                                           ("real time, 1 worker", True, 1, seconds),
-                                           ("real time, 2 workers", True, 2, seconds if not args.quick else 10.0)):
-        floor = pacer_floor(secs) if realtime else None
-        res = vehicle_run(secs, realtime=realtime, workers=workers)
+    spin_ns = rt.spin_margin_ns(PERIOD_NS)  # the margin the runs choose, from the measured wake-up latency
+    lines = []
+    fast, _, _ = vehicle_run(5.0 if args.quick else 10.0, realtime=False, workers=1, attached=False)
+    lines.append(("as fast as possible, 1 worker", fast.stats["tick"]))
+    alone = pacer_floor(seconds, spin_ns)()
+    lines.append(("floor alone", alone))
+    worst = None
+    for workers in (1, 2):
+        before = pacer_floor(burst, spin_ns)()
+        beside = pacer_floor(seconds, spin_ns)
+        res, rows, snaps = vehicle_run(seconds, realtime=True, workers=workers, attached=True)
+        beside = beside()
+        after = pacer_floor(burst, spin_ns)()
         st = res.stats["tick"]
-        rows.append((label, secs, st, res.wall_seconds))
-        if floor is not None:
-            floors.append((f"  empty paced C loop, same time", secs, floor()))
-    print(f"{'run':<32} {'sim s':>6} {'ticks':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>9} {'misses':>7}"
-          "   [turnaround us]")
-    lines = [rows[0], rows[1], floors[0], rows[2], floors[1]]
-    for label, secs, st, *_ in lines:
-        print(f"{label:<32} {secs:>6g} {st['count']:>7} {st['median']:>8.1f} {st['p99']:>8.1f} {st['p99.9']:>8.1f} "
+        lines += [(f"real time, {workers} worker{'s' if workers > 1 else ''} (+rec, client)", st),
+                  ("  floor beside it", beside), ("  floor before + after it", _merge(before, after))]
+        floor_rate = max(alone["misses"], 1) / alone["count"]
+        ratio = st["misses"] / (floor_rate * st["count"])
+        lines.append((f"  misses vs floor alone: {ratio:.2f}; recorder rows {rows}, client snapshots {snaps}", None))
+        worst = ratio if worst is None else max(worst, ratio)
+    print(f"{'run':<40} {'ticks':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>9} {'misses':>7}   [turnaround us]")
+    for label, st in lines:
+        if st is None:
+            print(label)
+            continue
+        print(f"{label:<40} {st['count']:>7} {st['median']:>8.1f} {st['p99']:>8.1f} {st['p99.9']:>8.1f} "
               f"{st['max']:>9.1f} {st['misses']:>7}")
-    st, fl = rows[1][2], floors[0][2]
-    print("(turnaround = completion - release of each tick; as fast as possible it is the tick's cost; the empty loop")
-    print(" runs beside the vehicle, on the other core, and shows the preemption this machine itself suffers)")
-    ratio = st["misses"] / fl["misses"] if fl["misses"] else float("inf") if st["misses"] else 1.0
-    print(f"misses relative to the empty loop in the same run: {ratio:.2f}")
-    print(f"headline: deadline misses = {st['misses']} (empty paced loop: {fl['misses']}), "
-          f"p99.9 turnaround = {st['p99.9']:.1f} us")
+    print(f"(spin margin {spin_ns / 1e3:.0f} us, chosen from the measured wake-up latency, for the runs and the floor;")
+    print(" as fast as possible the turnaround is the tick's cost)")
+    print(f"headline: real-time misses vs machine floor = {worst:.2f}")
 
 
 if __name__ == "__main__":

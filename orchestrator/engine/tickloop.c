@@ -690,7 +690,7 @@ static inline __attribute__((always_inline)) int call_batch(batch_t *b, engine_t
  * the previous step, or the start of the tick) and is advanced to the end of this one:
  * one clock read per step, and the step's cost (inputs, doStep, outputs) is the gap
  * between the two reads. */
-static int start_slave(engine_t *e, slave_t *s, int64_t n, int64_t *clock) {
+static inline __attribute__((always_inline)) int start_slave(engine_t *e, slave_t *s, int64_t n, int64_t *clock) {
     int st;
     for (int j = 0; j < s->n_in; j++)
         if ((st = call_batch(&s->in[j], e, s->inst)) > TL_ST_WARNING) return st;
@@ -711,11 +711,14 @@ static int start_slave(engine_t *e, slave_t *s, int64_t n, int64_t *clock) {
     int64_t now = now_ns();
     int64_t cost = now - *clock;
     *clock = now;
-    if (e->stats) stat_add(&e->stats[1 + (s - e->s)], cost);
-    s->cost_last_ns = cost;
-    s->cost_total_ns += cost;
-    if (cost > s->cost_max_ns) s->cost_max_ns = cost;
-    s->steps++;
+    if (e->stats) { /* the statistics row keeps steps, last, max and total itself */
+        stat_add(&e->stats[1 + (s - e->s)], cost);
+    } else {
+        s->cost_last_ns = cost;
+        s->cost_total_ns += cost;
+        if (cost > s->cost_max_ns) s->cost_max_ns = cost;
+        s->steps++;
+    }
     s->commit_tick = n + s->k;
     if (ended) { /* the completed step commits as usual; the run ends at its end tick */
         s->ended = 1;
@@ -969,6 +972,14 @@ void tl_clear_fail(engine_t *e) { e->fail_slave = -1; e->fail_status = 0; }
 /* Per-slave step cost: steps, last, max and total in nanoseconds. */
 void tl_slave_stats(const engine_t *e, int32_t idx, int64_t *out4) {
     const slave_t *s = &e->s[idx];
+    if (e->stats) {
+        const tl_stats_row_t *row = &e->stats[1 + idx];
+        out4[0] = row->count;
+        out4[1] = row->last;
+        out4[2] = row->max;
+        out4[3] = row->sum;
+        return;
+    }
     out4[0] = s->steps;
     out4[1] = s->cost_last_ns;
     out4[2] = s->cost_max_ns;
