@@ -59,7 +59,7 @@ class _Control:
             self.sync["rt_period"] = 0  # the other workers stop pacing before wall0/n0 change
         if self.rtf > 0:
             period_ns = max(1, round(plan.base_step * 1e9 / self.rtf))
-            spin_ns = min(rt.SPIN_NS, period_ns // 10)
+            spin_ns = rt.spin_margin_ns(period_ns)  # from the measured wake-up latency
             self.pacing = (time.monotonic_ns() + 1_000_000, self.engine.tick, period_ns, self.stop_on_overrun,
                            spin_ns)
             self.chunk = max(1, round(rt.CHUNK_WALL_S * 1e9 / period_ns))

@@ -21,7 +21,8 @@ from orchestrator.errors import BuildError, SimulationError
 from orchestrator.native import TICKLOOP as C
 from orchestrator.plan import SystemPlan
 
-__all__ = ["TickLoop", "sync_dtype", "sync_size", "sync_init", "sync_stop", "numpy_dtype", "check_dtype"]
+__all__ = ["TickLoop", "sync_dtype", "sync_size", "sync_init", "sync_stop", "numpy_dtype", "check_dtype",
+           "rt_prepare", "wakeup_latency_ns"]
 
 _state: dict = {}
 _NUMPY_OF = {"int8_t": "<i1", "uint8_t": "<u1", "int16_t": "<i2", "uint16_t": "<u2", "int32_t": "<i4",
@@ -298,3 +299,16 @@ def sync_init(addr: int) -> None:
 
 def sync_stop(addr: int) -> None:
     _lib().tl_sync_stop(_ptr("tl_sync_t *", addr))
+
+
+def rt_prepare(*, stack_bytes: int = 256 << 10, lock_memory: bool = True) -> int:
+    """Prepare the calling process for the real-time path (tickloop.h tl_rt_prepare):
+    timer slack 1 ns, stack pre-faulted, memory locked and pre-faulted when permitted.
+    Returns 0 or the errno of mlockall."""
+    return int(_lib().tl_rt_prepare(stack_bytes, int(lock_memory)))
+
+
+def wakeup_latency_ns(samples: int = 50, sleep_ns: int = 200_000, permille: int = 900) -> int:
+    """This process's measured wake-up latency: the permille-th overshoot of ``samples``
+    absolute sleeps of ``sleep_ns``."""
+    return int(_lib().tl_wakeup_latency_ns(samples, sleep_ns, permille))

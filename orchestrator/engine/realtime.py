@@ -9,7 +9,19 @@ from orchestrator.engine.simulation import Engine
 
 CHUNK_TICKS = 2000
 CHUNK_WALL_S = 0.05
-SPIN_NS = 30_000  # real time: spin this long before each release instead of trusting the wake-up
+SPIN_MIN_NS = 10_000
+_wakeup: list[int] = []  # this process's measured wake-up latency (measured once)
+
+
+def spin_margin_ns(period_ns: int) -> int:
+    """The spin before each release: twice this process's measured wake-up latency (its
+    90th percentile over 50 sleeps, measured once, ~15 ms) plus 5 us, at least 10 us and
+    at most a tenth of the period (the spin's share of one core)."""
+    from orchestrator.engine.loop import wakeup_latency_ns
+
+    if not _wakeup:
+        _wakeup.append(max(0, wakeup_latency_ns()))
+    return int(max(SPIN_MIN_NS, min(2 * _wakeup[0] + 5_000, period_ns // 10)))
 
 
 def attach_loop_to_rtdb(engine: Engine, db) -> None:

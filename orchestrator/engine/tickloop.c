@@ -33,9 +33,11 @@
 #include <string.h>
 #include <linux/futex.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <sys/syscall.h>
 #include <unistd.h>
+#include <errno.h>
 #include <time.h>
 
 #include "tickloop.h" /* every constant, shared struct and exported function */
@@ -1059,4 +1061,39 @@ void tl_sync_stop(sync_t *y) {
     y->stop = 1;
     bump(&y->go_futex, &y->go_waiters);
     bump(&y->done_futex, &y->done_waiters);
+}
+
+/* ---- real-time preparation (tickloop.h) --------------------------------------------- */
+static __attribute__((noinline)) void prefault_stack(int64_t bytes) {
+    volatile char *buf = __builtin_alloca((size_t)bytes);
+    for (int64_t i = 0; i < bytes; i += 4096) buf[i] = 0; /* one write per page */
+}
+
+int32_t tl_rt_prepare(int64_t stack_bytes, int32_t lock_memory) {
+    prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0); /* the default 50 us would delay every wake-up */
+    if (stack_bytes > 0) prefault_stack(stack_bytes);
+    if (lock_memory && mlockall(MCL_CURRENT) != 0) return errno;
+    return 0;
+}
+
+static int cmp_i64(const void *a, const void *b) {
+    int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+    return (x > y) - (x < y);
+}
+
+int64_t tl_wakeup_latency_ns(int32_t samples, int64_t sleep_ns, int32_t permille) {
+    if (samples < 1 || samples > 10000) return -1;
+    int64_t *late = malloc((size_t)samples * sizeof *late);
+    if (!late) return -1;
+    prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
+    for (int32_t i = 0; i < samples; i++) {
+        int64_t target = now_ns() + sleep_ns;
+        sleep_until(target);
+        late[i] = now_ns() - target;
+    }
+    qsort(late, (size_t)samples, sizeof *late, cmp_i64);
+    int64_t q = (int64_t)samples * permille / 1000;
+    int64_t v = late[q < samples ? q : samples - 1];
+    free(late);
+    return v;
 }

@@ -192,6 +192,14 @@ void tl_clear_fail(tl_engine_t *e);
 /* steps, last, max and total cost in ns */
 void tl_slave_stats(const tl_engine_t *e, int32_t idx, int64_t *out4);
 
+/* Real-time preparation of the calling process: timer slack 1 ns, the stack pre-faulted
+ * (stack_bytes), and with lock_memory every current mapping locked and pre-faulted
+ * (mlockall MCL_CURRENT). Returns 0, or the errno of mlockall (the rest is done anyway). */
+int32_t tl_rt_prepare(int64_t stack_bytes, int32_t lock_memory);
+/* The wake-up latency of this process: the given permille (e.g. 900) of `samples`
+ * overshoots of an absolute clock_nanosleep of sleep_ns, in ns. */
+int64_t tl_wakeup_latency_ns(int32_t samples, int64_t sleep_ns, int32_t permille);
+
 /* Multi-worker runs. */
 int64_t tl_sync_size(void);
 void tl_sync_init(tl_sync_t *y);

@@ -229,6 +229,22 @@ def _pin(worker: int, cpus: list[int]) -> str | None:
         return f"worker {worker}: cannot pin to CPU {cpu} ({exc}); running unpinned"
 
 
+def _keep_off_workers(cpus) -> set[int] | None:
+    """With --cpus, the supervisor (observers, recorder, client writes) moves off the
+    workers' cores while it supervises; returns its previous CPU set to restore, or None."""
+    if not cpus or not hasattr(os, "sched_getaffinity"):
+        return None
+    mine = os.sched_getaffinity(0)
+    rest = mine - set(cpus)
+    if not rest or rest == mine:
+        return None
+    try:
+        os.sched_setaffinity(0, rest)
+    except OSError:
+        return None
+    return mine
+
+
 def _realtime_priority(worker: int, priority: int) -> str | None:
     """SCHED_FIFO at ``priority`` and all memory locked (no page faults in the step loop)."""
     problems = []
@@ -279,6 +295,9 @@ def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barri
                         fmi_trace=options.fmi_trace, fmi_trace_file=options.fmi_trace_file)
         engine.initialize()
         engine.loop.set_sync(block.addr, me, len(set(workers)) if workers else 1, int(options.spin_us * 1000))
+        if options.realtime:  # timer slack 1 ns; stack and memory pre-faulted, locked where the rights allow
+            from orchestrator.engine.loop import rt_prepare
+            rt_prepare()
         if me == 0:
             from orchestrator.engine.coordinator import coordinate
 
@@ -415,6 +434,7 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
     feeder = Feeder(db, observers, limit=lambda: _last_safe(block, n_workers, db), on_consumed=consumed)
     t0 = time.perf_counter()
     interrupted = False
+    own_cpus = _keep_off_workers(options.cpus and cpus)
     try:
         # observers (and their threads) start only now, after every fork
         for o in observers:
@@ -429,6 +449,9 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
         block.stop()
         _reap_all(children, grace=2.0)
         raise
+    finally:
+        if own_cpus:
+            os.sched_setaffinity(0, own_cpus)
     wall = time.perf_counter() - t0
     for c in children:
         c.report = _read_report(c.report_fd)
