@@ -14,8 +14,10 @@ spin margin), measured the same way for every layout:
   interleaved before and after each run (a short burst each), to catch the drift of
              the host's noise from minute to minute (the counts change tenfold per hour
              on a shared virtual machine).
-The headline is the worst layout's misses over the floor's (alone, scaled to the
-same number of ticks; 1 miss when the floor had none, so the ratio stays finite):
+The headline is the worst layout's misses over the floor's measured around that run
+(beside it and the bursts before and after, pooled and scaled to the run's ticks; 1 miss
+when the floor had none, so the ratio stays finite); the table also gives the ratios to
+the floor beside and alone:
 
     python benchmarks/realtime.py [--quick]
 
@@ -146,6 +148,12 @@ def _merge(a: dict, b: dict) -> dict:
             **{k: max(a[k], b[k]) for k in ("median", "p99", "p99.9", "max")}}
 
 
+def _ratio(run: dict, floor: dict) -> float:
+    """The run's misses over the floor's, the floor scaled to the run's ticks (a floor
+    without a miss counts as one, so the ratio stays finite)."""
+    return run["misses"] / (max(floor["misses"], 1) / floor["count"] * run["count"])
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="10 s of real time per layout instead of 60 s")
@@ -169,9 +177,12 @@ def main() -> None:
         st = res.stats["tick"]
         lines += [(f"real time, {workers} worker{'s' if workers > 1 else ''} (+rec, client)", st),
                   ("  floor beside it", beside), ("  floor before + after it", _merge(before, after))]
-        floor_rate = max(alone["misses"], 1) / alone["count"]
-        ratio = st["misses"] / (floor_rate * st["count"])
-        lines.append((f"  misses vs floor alone: {ratio:.2f}; recorder rows {rows}, client snapshots {snaps}", None))
+        around = _merge(beside, _merge(before, after))  # the floor at the time of this run
+        ratio = _ratio(st, around)
+        lines.append((f"  misses vs floor around it (beside + before + after) {ratio:.2f}, vs beside "
+                      f"{_ratio(st, beside):.2f}, vs alone {_ratio(st, alone):.2f}; median - tick cost "
+                      f"{st['median'] - fast.stats['tick']['median']:+.1f} us; recorder rows {rows}, "
+                      f"client snapshots {snaps}", None))
         worst = ratio if worst is None else max(worst, ratio)
     print(f"{'run':<40} {'ticks':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>9} {'misses':>7}   [turnaround us]")
     for label, st in lines:
