@@ -42,6 +42,22 @@
 
 #include "tickloop.h" /* every constant, shared struct and exported function */
 
+/* The TSC, for the per-step costs (see step_clock). */
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#include <x86intrin.h>
+static bool invariant_tsc(void) {
+    unsigned a, b, c, d;
+    if (!__get_cpuid(0x80000000u, &a, &b, &c, &d) || a < 0x80000007u) return false;
+    __get_cpuid(0x80000007u, &a, &b, &c, &d);
+    return (d >> 8) & 1; /* constant rate, runs in every C-state */
+}
+static inline int64_t read_tsc(void) { return (int64_t)__rdtsc(); }
+#else
+static bool invariant_tsc(void) { return false; }
+static inline int64_t read_tsc(void) { return 0; }
+#endif
+
 
 typedef int (*fmi2_io_t)(void *, const uint32_t *, size_t, void *);
 typedef int (*fmi3_io_t)(void *, const uint32_t *, size_t, void *, size_t);
@@ -163,6 +179,11 @@ struct tl_engine {
     int32_t n_prof;
     /* publisher (cont.): the forced flags, copied inside the same seqlock write */
     uint8_t *pub_forced_f64, *pub_forced_i64;
+    /* step clock: the TSC where it is invariant (a read costs a fraction of a
+     * clock_gettime), scaled by tsc_ns (ns per count, calibrated against CLOCK_MONOTONIC
+     * at creation and again from the one monotonic read per tick); 0: CLOCK_MONOTONIC */
+    double tsc_ns;
+    int64_t cal_ns, cal_tsc;
 };
 typedef struct tl_engine engine_t;
 
@@ -175,11 +196,45 @@ typedef struct profile {
     double *pos, *val;
 } profile_t;
 
+static void step_clock_init(struct tl_engine *e) {
+    e->tsc_ns = 0;
+    if (!invariant_tsc()) return;
+    int64_t n0 = now_ns(), c0 = read_tsc(), n1, c1;
+    do { n1 = now_ns(); c1 = read_tsc(); } while (n1 - n0 < 200000);
+    if (c1 <= c0) return;
+    e->cal_ns = n0;
+    e->cal_tsc = c0;
+    e->tsc_ns = (double)(n1 - n0) / (double)(c1 - c0);
+}
+static inline int64_t step_clock(const struct tl_engine *e) { return e->tsc_ns > 0 ? read_tsc() : now_ns(); }
+static inline int64_t step_ns(const struct tl_engine *e, int64_t d) {
+    return e->tsc_ns > 0 ? (int64_t)((double)d * e->tsc_ns) : d;
+}
+static inline int64_t step_clock_to_ns(const struct tl_engine *e, int64_t c) {
+    return e->tsc_ns > 0 ? e->cal_ns + (int64_t)((double)(c - e->cal_tsc) * e->tsc_ns) : c;
+}
+static inline void step_clock_refine(struct tl_engine *e, int64_t mono_ns) {
+    if (e->tsc_ns > 0 && mono_ns - e->cal_ns > 100000000LL) { /* a long baseline: a precise scale */
+        int64_t dc = read_tsc() - e->cal_tsc;
+        if (dc > 0) e->tsc_ns = (double)(mono_ns - e->cal_ns) / (double)dc;
+    }
+}
+
 static inline int64_t now_ns(void) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
+
+
+/* Calibrate the step clock: 200 us of both clocks side by side. */
+static void step_clock_init(struct tl_engine *e);
+/* The step clock in its own units (TSC counts or ns), and a duration in them as ns. */
+static inline int64_t step_clock(const struct tl_engine *e);
+static inline int64_t step_ns(const struct tl_engine *e, int64_t d);
+static inline int64_t step_clock_to_ns(const struct tl_engine *e, int64_t c);
+/* Refine the scale from a monotonic reading taken anyway (once per tick). */
+static inline void step_clock_refine(struct tl_engine *e, int64_t mono_ns);
 
 /* Sleep on the monotonic clock until the absolute time t_ns (no-op if it has passed). */
 static void sleep_until(int64_t t_ns) {
@@ -338,6 +393,7 @@ tl_engine_t *tl_create(double t0, double h, int64_t n_end, double *f64, int64_t 
     e->s = calloc((size_t)(n_slaves > 0 ? n_slaves : 1), sizeof(slave_t));
     if (!e->s) { free(e); return NULL; }
     e->fail_slave = -1;
+    step_clock_init(e);
     return e;
 }
 
@@ -688,10 +744,10 @@ static inline __attribute__((always_inline)) int call_batch(batch_t *b, engine_t
     return b->call(b, e, inst);
 }
 
-/* Step slave s from tick n. *clock holds the time of the last clock read (the end of
- * the previous step, or the start of the tick) and is advanced to the end of this one:
- * one clock read per step, and the step's cost (inputs, doStep, outputs) is the gap
- * between the two reads. */
+/* Step slave s from tick n. *clock holds the last reading of the step clock (the end of
+ * the previous step, or the start of the tick; TSC counts or ns, see step_clock) and is
+ * advanced to the end of this one: one clock read per step, and the step's cost
+ * (inputs, doStep, outputs) is the gap between the two reads. */
 static inline __attribute__((always_inline)) int start_slave(engine_t *e, slave_t *s, int64_t n, int64_t *clock) {
     int st;
     for (int j = 0; j < s->n_in; j++)
@@ -710,8 +766,8 @@ static inline __attribute__((always_inline)) int start_slave(engine_t *e, slave_
     if (st > TL_ST_WARNING && !ended) return st;
     for (int j = 0; j < s->n_out; j++)
         if ((st = call_batch(&s->out[j], e, s->inst)) > TL_ST_WARNING) return st;
-    int64_t now = now_ns();
-    int64_t cost = now - *clock;
+    int64_t now = step_clock(e);
+    int64_t cost = step_ns(e, now - *clock);
     *clock = now;
     if (e->stats) { /* the statistics row keeps steps, last, max and total itself */
         stat_add(&e->stats[1 + (s - e->s)], cost);
@@ -851,15 +907,16 @@ static inline void transfers_due(engine_t *e, int from, int64_t n) {
  * its step (one pass over the slaves) and the snapshot after the last one (also when a
  * step fails: the snapshot is the same). *clock: see start_slave. Returns 0, or the
  * failing status (fail_* say who). */
-static int32_t start_tick(engine_t *e, int64_t n, int64_t *clock) {
+static int32_t start_tick(engine_t *e, int64_t n, int64_t start_ns) {
     if (e->n_prof) apply_profiles(e, n);
     sync_t *y = e->sync;
+    int64_t clock = e->tsc_ns > 0 ? read_tsc() : start_ns; /* the step clock's chain */
     if (y) {
         transfers_due(e, 0, n);
         tl_snapshot(e, n);
         __atomic_store_n(&y->go, n, __ATOMIC_RELEASE); /* release tick n to the other workers */
         bump(&y->go_futex, &y->go_waiters);
-        *clock = now_ns();
+        clock = step_clock(e);
     }
     for (int i = 0; i < e->n_slaves; i++) {
         slave_t *s = &e->s[i];
@@ -869,9 +926,9 @@ static int32_t start_tick(engine_t *e, int64_t n, int64_t *clock) {
         if (y) {
             y->w[e->me].cur_slave = i;
             y->w[e->me].cur_tick = n;
-            y->w[e->me].step_started_ns = *clock;
+            y->w[e->me].step_started_ns = step_clock_to_ns(e, clock);
         }
-        int st = start_slave(e, s, n, clock);
+        int st = start_slave(e, s, n, &clock);
         if (y) y->w[e->me].step_started_ns = 0;
         if (st != TL_ST_OK) {
             e->fail_slave = i;
@@ -890,8 +947,7 @@ static int32_t start_tick(engine_t *e, int64_t n, int64_t *clock) {
 }
 
 int32_t tl_start(engine_t *e, int64_t n) {
-    int64_t clock = now_ns();
-    return start_tick(e, n, &clock);
+    return start_tick(e, n, now_ns());
 }
 
 /* Run from tick n_from (whose commit phase is already done) towards n_to.
@@ -904,11 +960,12 @@ int64_t tl_run(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *atte
     int64_t clock = now_ns(); /* the end of one tick is the start of the next */
     while (n < n_to) {
         int64_t t0 = clock;
-        if (start_tick(e, n, &clock) != TL_ST_OK) return TL_RUN_FAILED;
+        if (start_tick(e, n, clock) != TL_ST_OK) return TL_RUN_FAILED;
         n++;
         tl_commit(e, n);
         if (wait_remote_commits(e, n)) { take_remote_fail(e); return TL_RUN_FAILED; }
         clock = now_ns();
+        step_clock_refine(e, clock);
         if (e->stats) stat_add(e->stats, clock - t0);
         if (e->ticks_done) *e->ticks_done = n;
         if (ended_at(e, n)) return TL_RUN_FAILED;
@@ -941,11 +998,12 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
         sleep_until(release - spin_ns);
         int64_t clock;
         while ((clock = now_ns()) < release) {}
-        if (start_tick(e, n, &clock) != TL_ST_OK) return TL_RUN_FAILED;
+        if (start_tick(e, n, clock) != TL_ST_OK) return TL_RUN_FAILED;
         n++;
         tl_commit(e, n);
         if (wait_remote_commits(e, n)) { take_remote_fail(e); return TL_RUN_FAILED; }
         int64_t done = now_ns();
+        step_clock_refine(e, done);
         int64_t turnaround = done - release;
         bool missed = done > release + period_ns;
         if (e->stats) {
@@ -1024,13 +1082,14 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
             sleep_until(y->rt_wall0 + (n - y->rt_n0) * y->rt_period - y->rt_spin);
         }
         if (wait_ge(e, &y->go, n, &y->go_futex, &y->go_waiters, false)) return TL_RUN_FAILED;
-        int64_t clock = now_ns();
+        if ((n & 1023) == 0) step_clock_refine(e, now_ns()); /* no monotonic read per tick here */
+        int64_t clock = step_clock(e);
         for (int i = 0; i < e->n_slaves; i++) {
             slave_t *s = &e->s[i];
             if (!s->inst || !due(e, s, n)) continue;
             me->cur_slave = i;
             me->cur_tick = n;
-            me->step_started_ns = clock;
+            me->step_started_ns = step_clock_to_ns(e, clock);
             int st = start_slave(e, s, n, &clock);
             me->step_started_ns = 0;
             if (st != TL_ST_OK) {
