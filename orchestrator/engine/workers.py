@@ -297,7 +297,7 @@ def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barri
         engine.loop.set_sync(block.addr, me, len(set(workers)) if workers else 1, int(options.spin_us * 1000))
         if options.realtime:  # timer slack 1 ns; stack and memory pre-faulted, locked where the rights allow
             from orchestrator.engine.loop import rt_prepare
-            rt_prepare()
+            rt_prepare(lock_memory=not options.rt_priority)  # --rt-priority locked it already, MCL_FUTURE too
         if me == 0:
             from orchestrator.engine.coordinator import coordinate
 
