@@ -33,12 +33,30 @@
 #include <string.h>
 #include <linux/futex.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <sys/syscall.h>
 #include <unistd.h>
+#include <errno.h>
 #include <time.h>
 
 #include "tickloop.h" /* every constant, shared struct and exported function */
+
+/* The TSC, for the per-step costs (see step_clock). */
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#include <x86intrin.h>
+static bool invariant_tsc(void) {
+    unsigned a, b, c, d;
+    if (!__get_cpuid(0x80000000u, &a, &b, &c, &d) || a < 0x80000007u) return false;
+    __get_cpuid(0x80000007u, &a, &b, &c, &d);
+    return (d >> 8) & 1; /* constant rate, runs in every C-state */
+}
+static inline int64_t read_tsc(void) { return (int64_t)__rdtsc(); }
+#else
+static bool invariant_tsc(void) { return false; }
+static inline int64_t read_tsc(void) { return 0; }
+#endif
 
 
 typedef int (*fmi2_io_t)(void *, const uint32_t *, size_t, void *);
@@ -166,6 +184,11 @@ struct tl_engine {
     double *rewind_f64;
     int64_t *rewind_i64, *rewind_ticks;
     int64_t rewind_cap;
+    /* step clock: the TSC where it is invariant (a read costs a fraction of a
+     * clock_gettime), scaled by tsc_ns (ns per count, calibrated against CLOCK_MONOTONIC
+     * at creation and again from the one monotonic read per tick); 0: CLOCK_MONOTONIC */
+    double tsc_ns;
+    int64_t cal_ns, cal_tsc;
 };
 typedef struct tl_engine engine_t;
 
@@ -178,11 +201,45 @@ typedef struct profile {
     double *pos, *val;
 } profile_t;
 
+static void step_clock_init(struct tl_engine *e) {
+    e->tsc_ns = 0;
+    if (!invariant_tsc()) return;
+    int64_t n0 = now_ns(), c0 = read_tsc(), n1, c1;
+    do { n1 = now_ns(); c1 = read_tsc(); } while (n1 - n0 < 200000);
+    if (c1 <= c0) return;
+    e->cal_ns = n0;
+    e->cal_tsc = c0;
+    e->tsc_ns = (double)(n1 - n0) / (double)(c1 - c0);
+}
+static inline int64_t step_clock(const struct tl_engine *e) { return e->tsc_ns > 0 ? read_tsc() : now_ns(); }
+static inline int64_t step_ns(const struct tl_engine *e, int64_t d) {
+    return e->tsc_ns > 0 ? (int64_t)((double)d * e->tsc_ns) : d;
+}
+static inline int64_t step_clock_to_ns(const struct tl_engine *e, int64_t c) {
+    return e->tsc_ns > 0 ? e->cal_ns + (int64_t)((double)(c - e->cal_tsc) * e->tsc_ns) : c;
+}
+static inline void step_clock_refine(struct tl_engine *e, int64_t mono_ns) {
+    if (e->tsc_ns > 0 && mono_ns - e->cal_ns > 100000000LL) { /* a long baseline: a precise scale */
+        int64_t dc = read_tsc() - e->cal_tsc;
+        if (dc > 0) e->tsc_ns = (double)(mono_ns - e->cal_ns) / (double)dc;
+    }
+}
+
 static inline int64_t now_ns(void) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
+
+
+/* Calibrate the step clock: 200 us of both clocks side by side. */
+static void step_clock_init(struct tl_engine *e);
+/* The step clock in its own units (TSC counts or ns), and a duration in them as ns. */
+static inline int64_t step_clock(const struct tl_engine *e);
+static inline int64_t step_ns(const struct tl_engine *e, int64_t d);
+static inline int64_t step_clock_to_ns(const struct tl_engine *e, int64_t c);
+/* Refine the scale from a monotonic reading taken anyway (once per tick). */
+static inline void step_clock_refine(struct tl_engine *e, int64_t mono_ns);
 
 /* Sleep on the monotonic clock until the absolute time t_ns (no-op if it has passed). */
 static void sleep_until(int64_t t_ns) {
@@ -306,9 +363,10 @@ static const io_fn GET3[TL_WIRE_COUNT] = {get3_f64, get3_f32, get3_i8, get3_u8, 
 static const size_t WIRE_SIZE[TL_WIRE_COUNT] = {8, 4, 1, 1, 2, 2, 4, 4, 8, 8, sizeof(bool), 4, sizeof(char *)};
 
 /* ---- doStep adapters: map each version's way of ending a run onto TL_ST_TERMINATED ---- */
-static int step2(slave_t *s, double t, double h, double *last) {
-    int st = ((fmi2_dostep_t)s->fn_step)(s->inst, t, h, 1);
-    if (st == TL_ST_DISCARD && s->fn_bstat) {
+/* An FMI 2 doStep returned Discard: did the FMU terminate (fmi2Terminated)? */
+static int step2_discarded(slave_t *s, double t, double *last) {
+    int st = TL_ST_DISCARD;
+    if (s->fn_bstat) {
         int32_t terminated = 0;
         if (((fmi2_boolstat_t)s->fn_bstat)(s->inst, 3 /* fmi2Terminated */, &terminated) == 0 && terminated) {
             *last = t;
@@ -317,6 +375,11 @@ static int step2(slave_t *s, double t, double h, double *last) {
         }
     }
     return st;
+}
+
+static int step2(slave_t *s, double t, double h, double *last) {
+    int st = ((fmi2_dostep_t)s->fn_step)(s->inst, t, h, 1);
+    return st == TL_ST_DISCARD ? step2_discarded(s, t, last) : st;
 }
 
 static int step3(slave_t *s, double t, double h, double *last) {
@@ -343,6 +406,7 @@ tl_engine_t *tl_create(double t0, double h, int64_t n_end, double *f64, int64_t 
     e->s = calloc((size_t)(n_slaves > 0 ? n_slaves : 1), sizeof(slave_t));
     if (!e->s) { free(e); return NULL; }
     e->fail_slave = -1;
+    step_clock_init(e);
     return e;
 }
 
@@ -544,7 +608,7 @@ void tl_destroy(engine_t *e) {
 }
 
 /* ---- the two phases of a tick boundary --------------------------------------------- */
-static void transfer(engine_t *e, const xfer_t *list, int count);
+static inline __attribute__((always_inline)) void transfer(engine_t *e, const xfer_t *list, int count);
 
 static void commit_slave(engine_t *e, slave_t *s) {
     for (int j = 0; j < s->n_out; j++) {
@@ -564,7 +628,7 @@ static void commit_slave(engine_t *e, slave_t *s) {
         }
     }
     s->commit_tick = -1;
-    transfer(e, s->px, s->n_px);
+    if (s->n_px) transfer(e, s->px, s->n_px);
 }
 
 void tl_commit(engine_t *e, int64_t n) {
@@ -628,9 +692,13 @@ int64_t tl_rec_take(engine_t *e) {
     return n;
 }
 
-static void transfer(engine_t *e, const xfer_t *list, int count) {
+static inline __attribute__((always_inline)) void transfer(engine_t *e, const xfer_t *list, int count) {
     for (int j = 0; j < count; j++) {
         const xfer_t *x = &list[j];
+        if (x->kind == TL_X_LIN_F64) { /* the common case, ahead of the switch */
+            if (!e->forced_f64[x->dst]) e->f64[x->dst] = e->f64[x->src] * x->factor + x->offset;
+            continue;
+        }
         switch (x->kind) {
         case TL_X_LIN_F64:
             if (!e->forced_f64[x->dst]) e->f64[x->dst] = e->f64[x->src] * x->factor + x->offset;
@@ -677,26 +745,55 @@ static int64_t reached_tick(const engine_t *e, const slave_t *s, int64_t n, doub
     return (d <= tol && d >= -tol) ? m : -1;
 }
 
-static int start_slave(engine_t *e, slave_t *s, int64_t n) {
+/* The FMI 2 Float64 batches and the FMI 2 doStep are the common case: called directly
+ * (inlined) rather than through the adapter pointer; any other adapter goes through it. */
+static inline __attribute__((always_inline)) int call_batch(batch_t *b, engine_t *e, void *inst) {
+    if (b->call == set2_f64) {
+        double *w = (double *)b->wire_buf;
+        const double *store = e->f64;
+        for (int64_t i = 0; i < b->n; i++) w[i] = store[b->slots[i]];
+        return ((fmi2_io_t)b->fn)(inst, b->vrs, (size_t)b->n, w);
+    }
+    if (b->call == get2_f64) { /* Float64 on the wire and in the store: straight into pending */
+        return ((fmi2_io_t)b->fn)(inst, b->vrs, (size_t)b->n, b->pending);
+    }
+    return b->call(b, e, inst);
+}
+
+/* Step slave s from tick n. *clock holds the last reading of the step clock (the end of
+ * the previous step, or the start of the tick; TSC counts or ns, see step_clock) and is
+ * advanced to the end of this one: one clock read per step, and the step's cost
+ * (inputs, doStep, outputs) is the gap between the two reads. */
+static inline __attribute__((always_inline)) int start_slave(engine_t *e, slave_t *s, int64_t n, int64_t *clock) {
     int st;
     for (int j = 0; j < s->n_in; j++)
-        if ((st = s->in[j].call(&s->in[j], e, s->inst)) > TL_ST_WARNING) return st;
+        if ((st = call_batch(&s->in[j], e, s->inst)) > TL_ST_WARNING) return st;
     double t = e->t0 + (double)n * e->h; /* from the tick count, never summed */
     double last = t;
-    int64_t t0 = now_ns();
-    st = s->step(s, t, (double)s->k * e->h, &last);
-    int64_t cost = now_ns() - t0;
-    if (e->stats) stat_add(&e->stats[1 + (s - e->s)], cost);
-    s->cost_last_ns = cost;
-    s->cost_total_ns += cost;
-    if (cost > s->cost_max_ns) s->cost_max_ns = cost;
-    s->steps++;
+    double hk = (double)s->k * e->h;
+    if (s->step == step2) { /* FMI 2: the direct call; only a Discard needs the adapter */
+        st = ((fmi2_dostep_t)s->fn_step)(s->inst, t, hk, 1);
+        if (st == TL_ST_DISCARD) st = step2_discarded(s, t, &last);
+    } else {
+        st = s->step(s, t, hk, &last);
+    }
     e->fail_last_time = last;
     int64_t m = st == TL_ST_TERMINATED ? reached_tick(e, s, n, last) : -1;
     bool ended = m > 0;
     if (st > TL_ST_WARNING && !ended) return st;
     for (int j = 0; j < s->n_out; j++)
-        if ((st = s->out[j].call(&s->out[j], e, s->inst)) > TL_ST_WARNING) return st;
+        if ((st = call_batch(&s->out[j], e, s->inst)) > TL_ST_WARNING) return st;
+    int64_t now = step_clock(e);
+    int64_t cost = step_ns(e, now - *clock);
+    *clock = now;
+    if (e->stats) { /* the statistics row keeps steps, last, max and total itself */
+        stat_add(&e->stats[1 + (s - e->s)], cost);
+    } else {
+        s->cost_last_ns = cost;
+        s->cost_total_ns += cost;
+        if (cost > s->cost_max_ns) s->cost_max_ns = cost;
+        s->steps++;
+    }
     s->commit_tick = ended ? m : n + s->k;
     if (ended) { /* the step commits at the tick it reached; the run ends there */
         s->ended = 1;
@@ -791,7 +888,7 @@ void tl_finish(engine_t *e, int64_t n) {
 }
 
 static inline bool due(const engine_t *e, const slave_t *s, int64_t n) {
-    return n % s->k == 0 && n + s->k <= e->n_end && !s->ended;
+    return (s->k == 1 || n % s->k == 0) && n + s->k <= e->n_end && !s->ended;
 }
 
 /* Wake the clients that sleep until the next publication (rtdb Database.wait_for_tick):
@@ -873,38 +970,63 @@ void tl_set_stats(engine_t *e, tl_stats_row_t *rows, int64_t *ticks_done, int64_
     e->misses = misses;
 }
 
-/* Start every slave due at tick n: first all their connection transfers (they read
- * only committed values and write only inputs, so doing them together changes
- * nothing), then the snapshot of tick n, then set inputs, doStep and get outputs.
- * Returns 0, or the failing status (fail_* say who). */
-int32_t tl_start(engine_t *e, int64_t n) {
+static inline bool due(const engine_t *e, const slave_t *s, int64_t n);
+
+static inline void transfers_due(engine_t *e, int from, int64_t n) {
+    for (int i = from; i < e->n_slaves; i++)
+        if (e->s[i].n_x && due(e, &e->s[i], n)) transfer(e, e->s[i].x, e->s[i].n_x);
+}
+
+/* Start every slave due at tick n: connection transfers into their inputs, the snapshot
+ * of tick n, then set inputs, doStep and get outputs. Every transfer reads only
+ * committed values and writes only inputs, and every step writes only its slave's
+ * pending buffer, so neither their order nor the snapshot's place among them changes
+ * any value. With other workers, all transfers and the snapshot come first, then the
+ * release of tick n, then the steps; alone, each slave's transfers come right before
+ * its step (one pass over the slaves) and the snapshot after the last one (also when a
+ * step fails: the snapshot is the same). *clock: see start_slave. Returns 0, or the
+ * failing status (fail_* say who). */
+static int32_t start_tick(engine_t *e, int64_t n, int64_t start_ns) {
     if (e->n_prof) apply_profiles(e, n);
-    for (int i = 0; i < e->n_slaves; i++)
-        if (due(e, &e->s[i], n)) transfer(e, e->s[i].x, e->s[i].n_x);
-    tl_snapshot(e, n);
-    if (e->sync) { /* release tick n to the other workers */
-        __atomic_store_n(&e->sync->go, n, __ATOMIC_RELEASE);
-        bump(&e->sync->go_futex, &e->sync->go_waiters);
+    sync_t *y = e->sync;
+    int64_t clock = e->tsc_ns > 0 ? read_tsc() : start_ns; /* the step clock's chain */
+    if (y) {
+        transfers_due(e, 0, n);
+        tl_snapshot(e, n);
+        __atomic_store_n(&y->go, n, __ATOMIC_RELEASE); /* release tick n to the other workers */
+        bump(&y->go_futex, &y->go_waiters);
+        clock = step_clock(e);
     }
     for (int i = 0; i < e->n_slaves; i++) {
         slave_t *s = &e->s[i];
-        if (!due(e, s, n) || !s->inst) continue;
-        if (e->sync) {
-            e->sync->w[e->me].cur_slave = i;
-            e->sync->w[e->me].cur_tick = n;
-            e->sync->w[e->me].step_started_ns = now_ns();
+        if (!due(e, s, n)) continue;
+        if (!y && s->n_x) transfer(e, s->x, s->n_x);
+        if (!s->inst) continue;
+        if (y) {
+            y->w[e->me].cur_slave = i;
+            y->w[e->me].cur_tick = n;
+            y->w[e->me].step_started_ns = step_clock_to_ns(e, clock);
         }
-        int st = start_slave(e, s, n);
-        if (e->sync) e->sync->w[e->me].step_started_ns = 0;
+        int st = start_slave(e, s, n, &clock);
+        if (y) y->w[e->me].step_started_ns = 0;
         if (st != TL_ST_OK) {
             e->fail_slave = i;
             e->fail_status = st;
             e->fail_tick = n;
+            if (!y) {
+                transfers_due(e, i + 1, n);
+                tl_snapshot(e, n);
+            }
             return st;
         }
     }
-    if (e->sync) __atomic_store_n(&e->sync->w[e->me].progress, n, __ATOMIC_RELEASE);
+    if (y) __atomic_store_n(&y->w[e->me].progress, n, __ATOMIC_RELEASE);
+    else tl_snapshot(e, n);
     return TL_ST_OK;
+}
+
+int32_t tl_start(engine_t *e, int64_t n) {
+    return start_tick(e, n, now_ns());
 }
 
 /* Run from tick n_from (whose commit phase is already done) towards n_to.
@@ -914,14 +1036,17 @@ int32_t tl_start(engine_t *e, int64_t n) {
  * failing or terminating step (see tl_fail). */
 int64_t tl_run(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *attention) {
     int64_t n = n_from;
+    int64_t clock = now_ns(); /* the end of one tick is the start of the next */
     while (n < n_to) {
-        int64_t t0 = now_ns();
-        if (tl_start(e, n) != TL_ST_OK) return TL_RUN_FAILED;
+        int64_t t0 = clock;
+        if (start_tick(e, n, clock) != TL_ST_OK) return TL_RUN_FAILED;
         n++;
         tl_commit(e, n);
         if (wait_remote_commits(e, n)) { take_remote_fail(e); return TL_RUN_FAILED; }
         if (e->rewind_cap >= 0) keep_for_rewind(e, n);
-        if (e->stats) stat_add(e->stats, now_ns() - t0);
+        clock = now_ns();
+        step_clock_refine(e, clock);
+        if (e->stats) stat_add(e->stats, clock - t0);
         if (e->ticks_done) *e->ticks_done = n;
         if (ended_at(e, n)) return TL_RUN_FAILED;
         if (attention && *attention) break;
@@ -951,13 +1076,15 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
          * a virtual machine is tens of microseconds, which a sleep alone would add to
          * every turnaround. The spin is bounded by spin_ns (a few % of one core). */
         sleep_until(release - spin_ns);
-        while (now_ns() < release) {}
-        if (tl_start(e, n) != TL_ST_OK) return TL_RUN_FAILED;
+        int64_t clock;
+        while ((clock = now_ns()) < release) {}
+        if (start_tick(e, n, clock) != TL_ST_OK) return TL_RUN_FAILED;
         n++;
         tl_commit(e, n);
         if (wait_remote_commits(e, n)) { take_remote_fail(e); return TL_RUN_FAILED; }
         if (e->rewind_cap >= 0) keep_for_rewind(e, n);
         int64_t done = now_ns();
+        step_clock_refine(e, done);
         int64_t turnaround = done - release;
         bool missed = done > release + period_ns;
         if (e->stats) {
@@ -986,6 +1113,14 @@ void tl_clear_fail(engine_t *e) { e->fail_slave = -1; e->fail_status = 0; }
 /* Per-slave step cost: steps, last, max and total in nanoseconds. */
 void tl_slave_stats(const engine_t *e, int32_t idx, int64_t *out4) {
     const slave_t *s = &e->s[idx];
+    if (e->stats) {
+        const tl_stats_row_t *row = &e->stats[1 + idx];
+        out4[0] = row->count;
+        out4[1] = row->last;
+        out4[2] = row->max;
+        out4[3] = row->sum;
+        return;
+    }
     out4[0] = s->steps;
     out4[1] = s->cost_last_ns;
     out4[2] = s->cost_max_ns;
@@ -1033,13 +1168,15 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
             sleep_until(y->rt_wall0 + (n - y->rt_n0) * y->rt_period - y->rt_spin);
         }
         if (wait_ge(e, &y->go, n, &y->go_futex, &y->go_waiters, false)) return TL_RUN_FAILED;
+        if ((n & 1023) == 0) step_clock_refine(e, now_ns()); /* no monotonic read per tick here */
+        int64_t clock = step_clock(e);
         for (int i = 0; i < e->n_slaves; i++) {
             slave_t *s = &e->s[i];
             if (!s->inst || !due(e, s, n)) continue;
             me->cur_slave = i;
             me->cur_tick = n;
-            me->step_started_ns = now_ns();
-            int st = start_slave(e, s, n);
+            me->step_started_ns = step_clock_to_ns(e, clock);
+            int st = start_slave(e, s, n, &clock);
             me->step_started_ns = 0;
             if (st != TL_ST_OK) {
                 me->fail_slave = i;
@@ -1070,4 +1207,39 @@ void tl_sync_stop(sync_t *y) {
     y->stop = 1;
     bump(&y->go_futex, &y->go_waiters);
     bump(&y->done_futex, &y->done_waiters);
+}
+
+/* ---- real-time preparation (tickloop.h) --------------------------------------------- */
+static __attribute__((noinline)) void prefault_stack(int64_t bytes) {
+    volatile char *buf = __builtin_alloca((size_t)bytes);
+    for (int64_t i = 0; i < bytes; i += 4096) buf[i] = 0; /* one write per page */
+}
+
+int32_t tl_rt_prepare(int64_t stack_bytes, int32_t lock_memory) {
+    prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0); /* the default 50 us would delay every wake-up */
+    if (stack_bytes > 0) prefault_stack(stack_bytes);
+    if (lock_memory && mlockall(MCL_CURRENT) != 0) return errno;
+    return 0;
+}
+
+static int cmp_i64(const void *a, const void *b) {
+    int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+    return (x > y) - (x < y);
+}
+
+int64_t tl_wakeup_latency_ns(int32_t samples, int64_t sleep_ns, int32_t permille) {
+    if (samples < 1 || samples > 10000) return -1;
+    int64_t *late = malloc((size_t)samples * sizeof *late);
+    if (!late) return -1;
+    prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
+    for (int32_t i = 0; i < samples; i++) {
+        int64_t target = now_ns() + sleep_ns;
+        sleep_until(target);
+        late[i] = now_ns() - target;
+    }
+    qsort(late, (size_t)samples, sizeof *late, cmp_i64);
+    int64_t q = (int64_t)samples * permille / 1000;
+    int64_t v = late[q < samples ? q : samples - 1];
+    free(late);
+    return v;
 }
