@@ -238,7 +238,8 @@ def test_advertises_signals_and_events_like_a_recording(fox):
             for f in fields:
                 assert any(line.split()[1] == f for line in block.splitlines() if line and not line.startswith("#")), \
                     (typ, f, block)
-        assert "string" not in sig["schema"].split("\n", 2)[2]  # String signals are not published
+        # String signals are published too, as in a recording: fixed 256-byte text fields
+        assert "uint8[256] string_in" in sig["schema"] and "uint8[256] string_out" in sig["schema"]
         ev = c.channels["/rtcosim/events"]
         assert ev["encoding"] == "json" and json.loads(ev["schema"])["title"] == "rtcosim.Event"
     finally:
@@ -279,6 +280,8 @@ def test_streams_messages_that_decode_with_the_schema_and_match_the_rtdb(live, f
         if k is None:
             continue
         for s in db.catalog.published:
+            if s.type == "String":  # text in 32 words of the row: the recording test compares the bytes
+                continue
             comp, _, var = s.name.partition(".")
             field = var.lower()  # ROS 2 field names: these variables are snake_case already but for case
             got = _field(m, f"{comp}.{field}")
@@ -340,7 +343,7 @@ def test_client_publish_and_parameters_write_into_the_rtdb(live, fox_writes):
     ({"name": "ft.Boolean_in", "value": "maybe"}, ["ft.Boolean_in", "not a Boolean"]),
     ({"name": "g.y", "value": 1.0}, ["cannot set 'g.y'", "output"]),
     ({"name": "g.u", "value": 1.0}, ["cannot set 'g.u'", "driven by 'cnt.ramp'"]),
-    ({"name": "ft.String_in", "value": "x"}, ["ft.String_in", "String"]),
+    ({"name": "ft.String_in", "value": "x" * 300}, ["ft.String_in", "at most"]),  # text fits 255 bytes
     ({"values": {"i.u": 9.0, "nosuch": 1}}, ["nothing written", "no signal 'nosuch'"]),
     ({"value": 1.0}, ["is not a write", '"name"']),
     (b"\xff not json", ["not JSON"]),

@@ -273,6 +273,7 @@ class LiveServer:
                 reason = self.pump()
                 if reason is not None:
                     self._status(f"system '{self.db.name}' ended ({reason}); the live server stops", level="Info")
+                    time.sleep(0.2)  # the status goes out before the server closes its connections
                     return reason
                 if until is not None and until():
                     return "stopped"
@@ -380,6 +381,8 @@ class LiveServer:
         fg = self._fg
         if sig.store == 0:
             return fg.Parameter(sig.name, value=float(value), type=fg.ParameterType.Float64)
+        if sig.type == "String":  # text signals are published too (fixed 255-byte slots)
+            return fg.Parameter(sig.name, value=str(value))
         return fg.Parameter(sig.name, value=bool(value) if sig.type == "Boolean" else int(value))
 
     def _get_parameters(self, names: list[str]):
