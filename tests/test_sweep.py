@@ -139,12 +139,39 @@ def test_each_variants_metrics_match_the_hand_calculation_in_one_process(system,
     assert back["x_end"].tolist() == pytest.approx(table["x_end"].tolist())
 
 
-def test_on_dask_a_segfaulting_variant_is_recorded_and_the_others_succeed(system, cluster, tmp_path):
-    modes = [0, 5, 0, 1, 0, 0]
-    sweep = Sweep(system, variants=[{"fault.mode": m, "integ.u": float(k), "integ.x0": 1.0} for k, m in
-                                    enumerate(modes)], metrics={"x_end": "final(integ.x)"})
+_CRASH_SWEEP = """
+import sys
+import dask
+from distributed import Client, LocalCluster
+from io_clients.sweep import Sweep
+from io_clients.sweep.sweep import _LOCAL_CONFIG
+
+system, out = sys.argv[1], sys.argv[2]
+modes = [0, 5, 0, 1, 0, 0]
+sweep = Sweep(system, variants=[{"fault.mode": m, "integ.u": float(k), "integ.x0": 1.0} for k, m in
+                                enumerate(modes)], metrics={"x_end": "final(integ.x)"})
+if __name__ == "__main__":
+    with dask.config.set(_LOCAL_CONFIG):
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                          silence_logs=50) as lc, Client(lc) as client:
+            sweep.run(client=client, out=out, progress=False)
+"""
+
+
+def test_on_dask_a_segfaulting_variant_is_recorded_and_the_others_succeed(system, tmp_path):
+    # In a process of its own, with a cluster of its own: a long test session's process (hundreds of
+    # forks, threads and signal handlers of other tests behind it) is no place to watch Dask's nanny
+    # restart a worker whose FMU segfaulted.
+    import subprocess
+    import sys
+
     out = tmp_path / "results.parquet"
-    table = sweep.run(client=cluster, out=out)
+    script = tmp_path / "crash_sweep.py"
+    script.write_text(_CRASH_SWEEP)
+    proc = subprocess.run([sys.executable, str(script), str(system), str(out)], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    table = pd.read_parquet(out)
     assert list(table["status"]) == ["ok", "crashed", "ok", "failed", "ok", "ok"]
     assert "worker process died" in table["message"][1] and "twice" in table["message"][1]
     assert "Faulty" in table["message"][3] and "\n" not in table["message"][3]
