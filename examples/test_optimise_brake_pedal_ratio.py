@@ -50,7 +50,7 @@ def manoeuvre(tmp_path):
     return str(path)
 
 
-def test_slsqp_finds_the_smallest_pedal_ratio_that_meets_the_stopping_target(manoeuvre):
+def test_slsqp_finds_the_smallest_pedal_ratio_that_meets_the_stopping_target(manoeuvre, dask_scheduler):
     from scipy.optimize import minimize
 
     spec = RunSpec.make("ssp_configs/vehicle.ssp", metrics=METRICS, scenario=manoeuvre)
@@ -71,7 +71,7 @@ def test_slsqp_finds_the_smallest_pedal_ratio_that_meets_the_stopping_target(man
     # the reference: a fine grid as a sweep on the local Dask cluster (one worker per core)
     xs = linspace(3.0, 3.6, 13)
     table = Sweep("ssp_configs/vehicle.ssp", params={"brake.pedal_ratio": xs}, metrics=METRICS,
-                  scenario=manoeuvre).run(progress=False)
+                  scenario=manoeuvre).run(scheduler=dask_scheduler, progress=False)
     assert (table["status"] == "ok").all(), table["message"].tolist()
     d = table["d"].to_numpy()
     assert np.all(np.diff(d) < 0)  # more lever, shorter stop: the constraint is active at the optimum

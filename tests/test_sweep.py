@@ -30,16 +30,11 @@ def system(fmu_dir):
 
 
 @pytest.fixture(scope="module")
-def cluster():
-    import dask
-    from distributed import Client, LocalCluster
+def cluster(dask_scheduler):
+    from distributed import Client
 
-    from io_clients.sweep.sweep import _LOCAL_CONFIG
-
-    with dask.config.set(_LOCAL_CONFIG):
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                          silence_logs=50) as lc, Client(lc) as client:
-            yield client
+    with Client(dask_scheduler) as client:
+        yield client
 
 
 # -- designs ---------------------------------------------------------------------------------
@@ -186,10 +181,10 @@ def test_on_dask_a_segfaulting_variant_is_recorded_and_the_others_succeed(system
     assert back["x_end"][4] == pytest.approx(1.0 + 4 * T, abs=1e-9)
 
 
-def test_a_latin_hypercube_runs_on_a_local_cluster_of_its_own(system):
+def test_a_latin_hypercube_runs_on_a_local_cluster(system, dask_scheduler):
     sweep = Sweep(system, params={"integ.u": span(0.0, 2.0), "integ.x0": 0.5}, lhs=4, seed=1,
                   metrics={"x_end": "final(integ.x)"})
-    table = sweep.run(workers=2, progress=False)
+    table = sweep.run(scheduler=dask_scheduler, progress=False)  # a cluster of its own: the CLI test below
     assert list(table["status"]) == ["ok"] * 4
     assert table["x_end"].tolist() == pytest.approx((0.5 + table["integ.u"] * T).tolist(), abs=1e-9)
     assert sorted(int(u / 2.0 * 4) for u in table["integ.u"]) == [0, 1, 2, 3]
@@ -251,9 +246,9 @@ def test_bad_sweep_options_are_one_line_errors(system, tmp_path, args, fragment)
     assert not list(tmp_path.glob("r.*"))
 
 
-def test_a_running_scheduler_by_address_and_one_that_is_not_there(system, cluster):
+def test_a_running_scheduler_by_address_and_one_that_is_not_there(system, dask_scheduler):
     sweep = Sweep(system, params={"integ.u": (1.0, 2.0)}, metrics={"x_end": "final(integ.x)"})
-    table = sweep.run(scheduler=cluster.scheduler.address, progress=False)
+    table = sweep.run(scheduler=dask_scheduler, progress=False)
     assert table["x_end"].tolist() == pytest.approx([1.0 * T, 2.0 * T], abs=1e-9)
     with pytest.raises(ConfigError, match="cannot reach a Dask scheduler") as info:
         sweep.run(scheduler="tcp://127.0.0.1:9", progress=False)
