@@ -420,7 +420,7 @@ def test_the_top_view_draws_the_pose_interpolated_between_snapshots(vpage, vehic
     # between snapshots, the pose drawn lies between the two snapshots around it
     trace = vpage.evaluate("""() => new Promise(done => { const out = []; const f = () => {
         const s = window.gui.topview.samples; out.push({shown: window.gui.topview.shown,
-          snaps: s.slice(-3).map(p => ({tick: p.tick, x: p.x}))});
+          snaps: s.slice(-20).map(p => ({tick: p.tick, x: p.x}))});  // a slow frame may draw between older ones
         if (out.length < 90) requestAnimationFrame(f); else done(out); }; requestAnimationFrame(f); })""")
     shown_x = [t["shown"]["x"] for t in trace]
     snaps = {s["tick"]: s["x"] for t in trace for s in t["snaps"]}
