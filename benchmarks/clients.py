@@ -1,8 +1,10 @@
 """Clients that watch a real-time run every tick, against the same run without them.
 
 One vehicle run (ssp_configs/vehicle.ssp, built by `rtcosim build`) goes on in real time at
-1 ms in its own process (one worker, the default layout). The run is cut into windows of
-equal length that take turns:
+1 ms in its own process. In the bench layout (the default, `--layout bench`) its one worker
+has the last CPU to itself under SCHED_FIFO where permitted and the clients keep off it (as
+every rtcosim client does by itself); `--layout default` runs `rtcosim run --realtime` with
+no placement options. The run is cut into windows of equal length that take turns:
 
 * "no clients";
 * "5 blocking clients": five processes, each attached through rtdb and reading the snapshot
@@ -11,12 +13,15 @@ equal length that take turns:
 * "5 polling clients" (full run only): the same five doing what clients did before, polling
   the sequence word every 0.2 ms (``time.sleep``), for comparison.
 
-The deadline misses of each window come from the run's own counter in the RTDB; beside each
-window an empty C loop paced the same way (benchmarks/pacer_floor.c) gives what this
-machine itself misses in that window. The clients report the distinct ticks they saw per second (the slowest client; 1,000
+The deadline misses of each window come from the run's own counter in the RTDB; in the
+default layout, beside each window an empty C loop paced the same way
+(benchmarks/pacer_floor.c) gives what this machine itself misses in that window (in the
+bench layout the worker's CPU is its own and the windows without clients are the
+baseline). The clients report the distinct ticks they saw per second (the slowest client; 1,000
 means every tick) and their CPU time (all five together, in % of one CPU).
 
-    python benchmarks/clients.py [--quick]      (--quick: 2 rounds of 5 s windows, under 60 s)
+    python benchmarks/clients.py [--quick] [--layout bench|default]
+        (--quick: 2 rounds of 5 s windows, under 60 s)
 
 The last line is ``headline: 5 watching clients add deadline misses = N`` where N is the
 run's misses with the blocking clients minus those without, each less its own window's
@@ -28,18 +33,16 @@ import argparse
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import rtdb  # noqa: E402
+from benchmarks._systems import LAYOUT_HELP, LAYOUTS, PacerFloor, describe_layout, start_vehicle  # noqa: E402
 from orchestrator.fmubuild import build_tree  # noqa: E402
 
 ENV = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
-FLOOR_EXE = os.path.join(tempfile.gettempdir(), f"rtcosim_pacer_floor_clients_{os.getpid()}")
 CLIENTS = 5
 
 CLIENT = r"""
@@ -64,20 +67,14 @@ print(seen, time.process_time(), flush=True)
 """
 
 
-def pacer_floor(seconds: float, period_ns: int = 1_000_000, spin_ns: int = 30_000):
-    proc = subprocess.Popen([FLOOR_EXE, str(period_ns), str(int(seconds * 1e9 / period_ns)), str(spin_ns)],
-                            stdout=subprocess.PIPE, text=True)
-    return lambda: int(proc.communicate()[0].split()[4])
-
-
-def window(db, name: str, seconds: float, mode: str | None) -> dict:
+def window(db, name: str, seconds: float, mode: str | None, floor: PacerFloor | None) -> dict:
     clients = []
     if mode:
         clients = [subprocess.Popen([sys.executable, "-c", CLIENT, name, str(seconds + 0.5), mode], env=ENV,
                                     stdout=subprocess.PIPE, text=True) for _ in range(CLIENTS)]
         for c in clients:
             c.stdout.readline()  # attached
-    floor = pacer_floor(seconds)
+    floor = floor.start(seconds) if floor else (lambda: 0)
     m0, t0 = int(db.header["deadline_misses"]), int(db.header["ticks_done"])
     time.sleep(seconds)
     out = {"ticks": int(db.header["ticks_done"]) - t0, "misses": int(db.header["deadline_misses"]) - m0}
@@ -95,44 +92,28 @@ def window(db, name: str, seconds: float, mode: str | None) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="2 rounds of 5 s windows instead of 4 rounds of 15 s")
+    ap.add_argument("--layout", choices=LAYOUTS, default="bench", help=LAYOUT_HELP)
     args = ap.parse_args()
     rounds, seconds = (2, 5.0) if args.quick else (4, 15.0)
     build_tree(ROOT)
-    subprocess.run(["gcc", "-O2", "-o", FLOOR_EXE, str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
     name = f"clientsbench{os.getpid()}"
-    run = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "run", str(ROOT / "ssp_configs" / "vehicle.ssp"),
-                            "--realtime", "--stop-time", "none", "--name", name], env=ENV, cwd=str(ROOT),
-                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 60
-        db = None
-        while time.monotonic() < deadline and db is None:
-            try:
-                db = rtdb.attach(name)
-                db.wait_state("running", timeout=30)
-            except rtdb.RtdbError:
-                db = None
-                if run.poll() is not None:
-                    raise SystemExit(f"error: the vehicle run ended: {run.stderr.read()}")
-                time.sleep(0.05)
-        if db is None:
-            raise SystemExit("error: the vehicle run did not come up within 60 s")
-        kinds = ["no clients", "5 blocking clients"] + ([] if args.quick else ["5 polling clients"])
-        modes = {"no clients": None, "5 blocking clients": "block", "5 polling clients": "poll"}
-        results = {k: [] for k in kinds}
-        for _ in range(rounds):  # in turn, so drift of the machine's load hits every kind
-            for kind in kinds:
-                results[kind].append(window(db, name, seconds, modes[kind]))
-        db.stop()
-    finally:
-        if run.poll() is None:
-            run.terminate()
-        run.wait(timeout=30)
+    with PacerFloor(ROOT) as pacer:
+        floor = pacer if args.layout == "default" else None
+        run, db = start_vehicle(ROOT, name, args.layout, env=ENV)
         try:
-            os.unlink(FLOOR_EXE)
-        except OSError:
-            pass
-    print(f"vehicle at 1 ms in real time, {rounds} rounds of {seconds:g} s windows per kind, interleaved")
+            kinds = ["no clients", "5 blocking clients"] + ([] if args.quick else ["5 polling clients"])
+            modes = {"no clients": None, "5 blocking clients": "block", "5 polling clients": "poll"}
+            results = {k: [] for k in kinds}
+            for _ in range(rounds):  # in turn, so drift of the machine's load hits every kind
+                for kind in kinds:
+                    results[kind].append(window(db, name, seconds, modes[kind], floor))
+            db.stop()
+        finally:
+            if run.poll() is None:
+                run.terminate()
+            run.wait(timeout=30)
+    print(f"vehicle at 1 ms in real time, {describe_layout(args.layout)}; {rounds} rounds of {seconds:g} s windows "
+          "per kind, interleaved")
     print(f"{'window':<20} {'ticks':>7} {'misses':>7} {'floor':>6} {'over floor':>10} {'ticks seen/s':>12} "
           f"{'clients CPU':>11}")
     over = {}

@@ -3,8 +3,11 @@ open in headless Chromium plotting 10 traces and a Foxglove WebSocket client sub
 to /signals, against the same run without them, interleaved in the same run.
 
 One vehicle run (ssp_configs/vehicle.ssp, built by `rtcosim build`) goes on in real time
-in its own process (one worker, the default layout), with `rtcosim gui` and `rtcosim
-foxglove` serving it from their own processes. The run is cut into windows of equal
+in its own process, with `rtcosim gui` and `rtcosim foxglove` serving it from their own
+processes. In the bench layout (the default, `--layout bench`) the run's one worker has the
+last CPU to itself under SCHED_FIFO where permitted, and the servers, Chromium and this
+process keep off it (as `rtcosim` clients do by themselves); `--layout default` runs
+`rtcosim run --realtime` with no placement options. The run is cut into windows of equal
 length that take turns: "without" (no page open, no Foxglove client: both servers idle),
 "with" (a page in headless Chromium showing the plots with 10 traces, and a Foxglove
 protocol client, in this process, subscribed to every tick of /signals) and, in the full
@@ -20,7 +23,8 @@ latency; with the Foxglove client, the time until a message carrying it arrives.
 page's update rate is the number of new ticks it pushed into its plots per second; its
 frame rate, the animation frames it drew per second.
 
-    python benchmarks/gui.py [--quick]      (--quick: 2 rounds of 4 s windows, under 60 s)
+    python benchmarks/gui.py [--quick] [--layout bench|default]
+        (--quick: 2 rounds of 4 s windows, under 60 s)
 """
 from __future__ import annotations
 
@@ -32,7 +36,6 @@ import statistics
 import struct
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from pathlib import Path
@@ -40,7 +43,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import rtdb  # noqa: E402
+from benchmarks._systems import LAYOUT_HELP, LAYOUTS, PacerFloor, describe_layout, start_vehicle  # noqa: E402
 from orchestrator.fmubuild import build_tree  # noqa: E402
 
 CHROMIUM = "/usr/bin/chromium"
@@ -62,17 +65,6 @@ def progress(text: str) -> None:
 def pct(values, p):
     s = sorted(values)
     return s[min(len(s) - 1, int(p * len(s)))] if s else float("nan")
-
-
-FLOOR_EXE = os.path.join(tempfile.gettempdir(), f"rtcosim_pacer_floor_{os.getpid()}")
-
-
-def pacer_floor(seconds: float, period_ns: int = 1_000_000, spin_ns: int = 30_000):
-    """The empty paced C loop of benchmarks/realtime.py for ``seconds`` (compiled once, in main);
-    returns a function that waits for it and gives its deadline misses."""
-    proc = subprocess.Popen([FLOOR_EXE, str(period_ns), str(int(seconds * 1e9 / period_ns)), str(spin_ns)],
-                            stdout=subprocess.PIPE, text=True)
-    return lambda: int(proc.communicate()[0].split()[4])
 
 
 def comm(pid: int) -> str:
@@ -222,11 +214,14 @@ def cpu_seconds(pids) -> float:
     return total / CLK
 
 
-def window(db, seconds: float, *, groups: dict, page=None, client=None, probe_value: list) -> dict:
-    """One measured window: the run's misses, the machine floor's, the CPU seconds of each
+def window(db, seconds: float, *, groups: dict, page=None, client=None, probe_value: list,
+           floor: PacerFloor | None) -> dict:
+    """One measured window: the run's misses, the machine floor's (``floor``: in the default
+    layout only; in the bench layout the worker's CPU is its own, and the windows without
+    clients are the baseline), the CPU seconds of each
     process group (name -> callable giving its pids) and, with a page, the page's update and
     frame rates and the probe latencies."""
-    floor = pacer_floor(seconds)
+    floor = floor.start(seconds) if floor else (lambda: 0)
     time.sleep(0.05)
     pids = {g: fn() for g, fn in groups.items()}
     c0 = {g: cpu_seconds(p) for g, p in pids.items()}
@@ -271,6 +266,7 @@ def window(db, seconds: float, *, groups: dict, page=None, client=None, probe_va
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="2 rounds of 4 s windows (under 60 s) instead of 5 of 20 s")
+    ap.add_argument("--layout", choices=LAYOUTS, default="bench", help=LAYOUT_HELP)
     args = ap.parse_args()
     rounds, seconds = (2, 4.0) if args.quick else (5, 20.0)
     if not os.path.exists(CHROMIUM):
@@ -280,27 +276,11 @@ def main() -> int:
     except ImportError:
         raise SystemExit("error: playwright is missing (pip install -e '.[test]')") from None
     build_tree(ROOT)
-    subprocess.run(["gcc", "-O2", "-o", FLOOR_EXE, str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
+    pacer = PacerFloor(ROOT)
     name = f"guibench{os.getpid()}"
-    run = child("run", str(ROOT / "ssp_configs" / "vehicle.ssp"), "--realtime", "--stop-time", "none", "--name", name)
+    run, db = start_vehicle(ROOT, name, args.layout, env=ENV)
     procs = [run]
     try:
-        deadline = time.monotonic() + 60
-        db = None
-        while time.monotonic() < deadline:
-            try:
-                db = rtdb.attach(name)
-                if db.state == "running":
-                    break
-                db.close()
-                db = None
-            except rtdb.RtdbError:
-                pass
-            if run.poll() is not None:
-                raise SystemExit(f"error: the vehicle run ended: {run.stderr.read()}")
-            time.sleep(0.05)
-        if db is None:
-            raise SystemExit("error: the vehicle run did not come up within 60 s")
         progress("vehicle running")
         db.write("throttle", 0.3)  # it drives off: the plotted signals move
         gui = child("gui", name, "--port", "0")
@@ -333,7 +313,8 @@ def main() -> int:
                     progress("foxglove client subscribed")
                     time.sleep(0.5)
                 n0 = client.messages if client else 0
-                res = window(db, seconds, groups=groups, page=page, client=client, probe_value=probe_value)
+                res = window(db, seconds, groups=groups, page=page, client=client, probe_value=probe_value,
+                             floor=pacer if args.layout == "default" else None)
                 if client is not None:
                     res["foxglove_per_s"] = (client.messages - n0) / res["seconds"]
                     client.close()
@@ -348,8 +329,7 @@ def main() -> int:
         run.wait(timeout=30)
         db.close()
     finally:
-        if os.path.exists(FLOOR_EXE):
-            os.unlink(FLOOR_EXE)
+        pacer.close()
         for proc in reversed(procs):
             if proc.poll() is None:
                 proc.terminate()
@@ -358,7 +338,8 @@ def main() -> int:
                 except subprocess.TimeoutExpired:
                     proc.kill()
 
-    print(f"vehicle at 1 ms in real time, {rounds} rounds of {len(kinds)} windows of {seconds:g} s in turn "
+    print(f"vehicle at 1 ms in real time, {describe_layout(args.layout)}")
+    print(f"{rounds} rounds of {len(kinds)} windows of {seconds:g} s in turn "
           f"({', '.join(kinds)}), in one run")
     print(f"{'window':<14} {'s':>5} {'ticks':>6} {'misses':>6} {'floor':>6} {'page Hz':>7} {'fps':>4} "
           f"{'fox msg/s':>9} {'latency med/max [ms]':>20}  CPU [% of a core]: run, gui, foxglove, chromium, bench")
@@ -395,8 +376,13 @@ def main() -> int:
         t = tot["foxglove only"]
         print(f"foxglove client alone adds {t['misses'] - tot['without']['misses']:+d} misses "
               f"(empty loop: {t['floor'] - tot['without']['floor']:+d})")
-    print(f"beyond what the empty loop beside the run got in the same windows: {added - floor_diff:+d}")
-    print(f"headline: GUI adds deadline misses = {added} (empty paced loop beside it, same windows: {floor_diff:+d})")
+    if args.layout == "default":
+        print(f"beyond what the empty loop beside the run got in the same windows: {added - floor_diff:+d}")
+        print(f"headline: GUI adds deadline misses = {added} (empty paced loop beside it, same windows: "
+              f"{floor_diff:+d})")
+    else:
+        print(f"headline: GUI adds deadline misses = {added} (with {tot['with']['misses']}, without "
+              f"{tot['without']['misses']} in {tot['with']['ticks']} / {tot['without']['ticks']} ticks; bench layout)")
     return 0
 
 

@@ -21,9 +21,13 @@ this process plays the bench:
    in one sample per tick (`bundle:`). The runs interleave (alone, with, bundled, then
    the reverse order, three rounds; --quick: one round of alone and with) so that the
    machine's changing load falls on each kind alike; the headline is the misses with
-   bridges minus those alone, summed over the rounds.
+   bridges minus those alone, summed over the rounds. In the bench layout (the default,
+   `--layout bench`) the vehicle's one worker has the last CPU to itself under SCHED_FIFO
+   where permitted and everything else (`rtcosim io`, this process and its threads) keeps
+   off it, as on a bench; `--layout default` runs `rtcosim run --realtime` with no
+   placement options.
 
-    python benchmarks/io.py [--quick]
+    python benchmarks/io.py [--quick] [--layout bench|default]
 """
 from __future__ import annotations
 
@@ -45,6 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import rtdb  # noqa: E402
+from benchmarks._systems import LAYOUT_HELP, LAYOUTS, describe_layout, start_vehicle  # noqa: E402
 from tests.fmus.build import build_test_fmus  # noqa: E402
 from tests.test_cli import component, write_ssd  # noqa: E402
 
@@ -205,32 +210,15 @@ mappings:
 VEHICLE = ROOT / "ssp_configs" / "vehicle.ssp"
 
 
-def vehicle_misses(folder: Path, seconds: float, bridges: bool, bundle: bool = False) -> tuple[int, int, int]:
+def vehicle_misses(folder: Path, seconds: float, bridges: bool, bundle: bool = False, *,
+                   layout: str = "bench") -> tuple[int, int, int]:
     """(deadline misses, ticks, zenoh samples received) in a window of ``seconds``; with
     ``bundle`` the 100 zenoh outputs go out as one sample per tick."""
     name = f"iobench-vehicle-{os.getpid()}-{int(bridges)}{int(bundle)}"
-    proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "run", str(VEHICLE), "--name", name,
-                             "--realtime", "--stop-time", "none"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    proc, db = start_vehicle(ROOT, name, layout, env={**os.environ, "PYTHONPATH": str(ROOT)})
     io = None
     samples = [0]
     try:
-        deadline = time.monotonic() + 60
-        db = None
-        while time.monotonic() < deadline:
-            try:
-                db = rtdb.attach(name)
-                if db.state == "running":
-                    break
-                db.close()
-                db = None
-            except rtdb.RtdbError:
-                pass
-            if proc.poll() is not None:
-                raise SystemExit(f"the vehicle did not start: {proc.communicate()[1]}")
-            time.sleep(0.05)
-        if db is None:
-            raise SystemExit("the vehicle did not start within 60 s")
         stop = threading.Event()
         threads = []
         zsession = None
@@ -239,8 +227,8 @@ def vehicle_misses(folder: Path, seconds: float, bridges: bool, bundle: bool = F
             dbc = ['VERSION ""', "NS_ :", "BS_:", "BU_: SIM ECU"]
             for m in range(10):
                 dbc.append(f"BO_ {0x100 + m} Out{m}: 8 SIM")
-                dbc.append(f' SG_ a : 0|32@1- (0.001,0) [-2000000|2000000] "" ECU')
-                dbc.append(f' SG_ b : 32|32@1- (0.001,0) [-2000000|2000000] "" ECU')
+                dbc.append(' SG_ a : 0|32@1- (0.001,0) [-2000000|2000000] "" ECU')
+                dbc.append(' SG_ b : 32|32@1- (0.001,0) [-2000000|2000000] "" ECU')
             dbc += ['BA_DEF_ BO_ "GenMsgCycleTime" INT 0 65535;', 'BA_DEF_DEF_ "GenMsgCycleTime" 10;']
             (folder / "vehicle.dbc").write_text("\n".join(dbc) + "\n")
             lines = ["endpoints:",
@@ -319,6 +307,7 @@ def vehicle_misses(folder: Path, seconds: float, bridges: bool, bundle: bool = F
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer samples (finishes within a minute)")
+    ap.add_argument("--layout", choices=LAYOUTS, default="bench", help=LAYOUT_HELP)
     args = ap.parse_args()
     n = 150 if args.quick else 1000
     zen_seconds = 2.0 if args.quick else 10.0
@@ -376,7 +365,8 @@ mappings:
         with tempfile.TemporaryDirectory(prefix="rtcosim-iobench-") as tmp:
             for r in range(rounds):
                 for kind in (kinds if r % 2 == 0 else kinds[::-1]):
-                    runs[kind].append(vehicle_misses(Path(tmp), seconds, kind != "alone", bundle=kind == "bundled"))
+                    runs[kind].append(vehicle_misses(Path(tmp), seconds, kind != "alone", bundle=kind == "bundled",
+                                                     layout=args.layout))
         vehicle = (seconds, rounds, runs)
     print(f"end-to-end latency, 1 ms ticks in real time, {os.cpu_count()} CPUs shared with other work [us]")
     print("| path | samples | lost | median | p99 | max |")
@@ -396,7 +386,7 @@ mappings:
     else:
         seconds, rounds, runs = vehicle
         print(f"\nvehicle at 1 ms in real time, deadline misses per run of {seconds:g} s of wall time, "
-              f"{rounds} interleaved round(s)")
+              f"{rounds} interleaved round(s), {describe_layout(args.layout)}")
         print("| run | ticks | deadline misses (each run) | total | zenoh samples received |")
         print("|---|---|---|---|---|")
         labels = {"alone": "alone (the machine's own)",

@@ -336,6 +336,17 @@ class Database:
         return bool(self._live()["realtime"])
 
     @property
+    def realtime_cpus(self) -> frozenset[int]:
+        """The CPUs the run's real-time workers are pinned to (empty: not pinned, or the
+        run did not say)."""
+        mask = int(self._live()["rt_cpus"])
+        return frozenset(c for c in range(64) if mask >> c & 1)
+
+    def set_realtime_cpus(self, cpus) -> None:
+        """Owner: publish the CPUs the workers are pinned to (CPUs 0..63)."""
+        self.header["rt_cpus"] = sum(1 << c for c in set(cpus) if 0 <= c < 64)
+
+    @property
     def owner_pid(self) -> int:
         return int(self._live()["owner_pid"])
 

@@ -87,6 +87,9 @@ HEADER = np.dtype([
     ("queue_dropped", "<i8"), ("rtf", "<f8"), ("realtime", "<i4"), ("_pad5", "S12"),
     ("history_off", "<i8"), ("history_cap", "<i8"), ("history_head", "<u8"), ("_pad6", "S40"),
     ("clients_off", "<i8"), ("client_slots", "<i8"), ("client_slot_size", "<i8"), ("_pad7", "S40"),
+    # the CPUs the run's real-time workers are pinned to (bit c: CPU c; 0: not pinned), so
+    # clients attaching can keep off them (rtdb.cpus.keep_off_realtime)
+    ("rt_cpus", "<u8"), ("_pad8", "S56"),
 ])
 if HEADER.itemsize > HEADER_SIZE:  # a layout edit that breaks the format must fail at import
     raise ImportError(f"rtdb.layout: header of {HEADER.itemsize} bytes exceeds {HEADER_SIZE}")

@@ -446,6 +446,9 @@ class Bench:
             self._db = rtdb.attach(name)
         except rtdb.RtdbError as exc:
             raise BenchError(f"attach {name}: {exc}") from None
+        from rtdb.cpus import keep_off_realtime
+
+        keep_off_realtime(self._db)  # a bench script never lands on a real-time worker's core
         self.catalog = self._db.catalog
         self.realtime = self._db.state == "running"
         self.rtf = self._db.rtf

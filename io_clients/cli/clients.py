@@ -27,7 +27,11 @@ def _open(args):
         if len(running) > 1:
             raise RtdbError(f"several systems are running ({', '.join(running)}); choose one with --system")
         name = running[0]
-    return attach(name)
+    db = attach(name)
+    from rtdb.cpus import keep_off_realtime
+
+    keep_off_realtime(db)  # a watching or recording client never lands on a real-time worker's core
+    return db
 
 
 def _fmt(value) -> str:

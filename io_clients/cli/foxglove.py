@@ -9,7 +9,7 @@ from rtdb.errors import RtdbError
 
 
 def _cmd_foxglove(args) -> int:
-    from io_clients.foxglove import LiveConfig, LiveServer, is_loopback
+    from io_clients.foxglove import LiveConfig
 
     if not 0 <= args.port <= 65535:
         raise ConfigError(f"--port {args.port}: give 0 (any free port) to 65535")
@@ -28,7 +28,19 @@ def _cmd_foxglove(args) -> int:
     config = LiveConfig(host=args.host, port=args.port, allow_writes=args.allow_writes,
                         signals=tuple(p for spec in (args.signals or ()) for p in spec.split(",") if p),
                         every=args.every, backlog=args.backlog)
-    with attach(name) as db, LiveServer(db, config) as live:
+    from rtdb.cpus import keep_off_realtime
+
+    with attach(name) as db:
+        note = keep_off_realtime(db)  # before the server's threads start
+        if note:
+            print(f"rtcosim foxglove: {note}", file=sys.stderr, flush=True)
+        return _serve(db, name, config, args)
+
+
+def _serve(db, name, config, args) -> int:
+    from io_clients.foxglove import LiveServer, is_loopback
+
+    with LiveServer(db, config) as live:
         print(f"rtcosim foxglove: {live.url}", flush=True)
         print(f"  system '{name}': channel /signals ({len(live.group.signals)} signals, every "
               f"{'tick' if live.every == 1 else f'{live.every}th tick'}) and /rtcosim/events; writes "

@@ -30,12 +30,22 @@ def _attach(name: str, wait: float):
         try:
             db = rtdb.attach(name)
             if db.state in ("running", "paused") or time.monotonic() > deadline:
+                _keep_off(db, "rtcosim io")
                 return db
             db.close()
         except RtdbError:
             if time.monotonic() > deadline:
                 raise
         time.sleep(0.02)
+
+
+def _keep_off(db, who: str) -> None:
+    """Move this client off the run's real-time cores (before its threads start)."""
+    from rtdb.cpus import keep_off_realtime
+
+    note = keep_off_realtime(db)
+    if note:
+        print(f"{who}: {note}", file=sys.stderr, flush=True)
 
 
 def _describe(ep) -> str:

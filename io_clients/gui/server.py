@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import rtdb
+from rtdb.cpus import keep_off_realtime
 from rtdb.errors import RtdbError
 
 STATIC = Path(__file__).with_name("static")
@@ -106,6 +107,7 @@ class Systems:
             raise RtdbError(f"no system '{name}' is running (running: {', '.join(rtdb.list_systems()) or 'none'})")
         db = rtdb.attach(name)
         self._dbs[name] = db
+        keep_off_realtime(db)  # the page's server never lands on a real-time worker's core
         return db
 
     def drop(self, name: str) -> None:

@@ -44,6 +44,7 @@ from orchestrator.tempdirs import make_dir
 from orchestrator.native import TICKLOOP as TL
 from orchestrator.plan import SystemPlan
 from rtdb.codec import tick_time
+from rtdb.cpus import set_process_cpus
 
 __all__ = ["assign_workers", "run_distributed", "RemoteError"]
 
@@ -249,8 +250,9 @@ def _pin(worker: int, cpus: list[int]) -> str | None:
 
 
 def _keep_off_workers(cpus) -> set[int] | None:
-    """With --cpus, the supervisor (observers, recorder, client writes) moves off the
-    workers' cores while it supervises; returns its previous CPU set to restore, or None."""
+    """With --cpus or in real time, the supervisor (observers, recorder, client writes)
+    moves off the workers' cores while it supervises, every thread of it; returns its
+    previous CPU set to restore, or None."""
     if not cpus or not hasattr(os, "sched_getaffinity"):
         return None
     mine = os.sched_getaffinity(0)
@@ -258,7 +260,7 @@ def _keep_off_workers(cpus) -> set[int] | None:
     if not rest or rest == mine:
         return None
     try:
-        os.sched_setaffinity(0, rest)
+        set_process_cpus(rest)
     except OSError:
         return None
     return mine
@@ -461,6 +463,10 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
     from orchestrator.engine.coordinator import Feeder
 
     children: list[_Child] = []
+    pinned = sorted({cpus[w % len(cpus)] for w in range(n_workers)})
+    keep_off = bool(options.cpus or options.realtime)
+    if keep_off and db is not None:  # before the run starts: clients that attach keep off these cores
+        db.set_realtime_cpus(pinned)  # (rtdb.cpus.keep_off_realtime)
     sys.stdout.flush()
     sys.stderr.flush()
     for w in range(n_workers):
@@ -483,7 +489,7 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
     feeder = Feeder(db, observers, limit=lambda: _last_safe(block, n_workers, db), on_consumed=consumed)
     t0 = time.perf_counter()
     interrupted = False
-    own_cpus = _keep_off_workers(options.cpus and cpus)
+    own_cpus = _keep_off_workers(pinned) if keep_off else None
     try:
         # observers (and their threads) start only now, after every fork
         for o in observers:
@@ -502,7 +508,7 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
         raise
     finally:
         if own_cpus:
-            os.sched_setaffinity(0, own_cpus)
+            set_process_cpus(own_cpus)
     wall = time.perf_counter() - t0
     for c in children:
         _take_report(c)
