@@ -31,13 +31,11 @@ def _cmd_foxglove(args) -> int:
     from rtdb.cpus import keep_off_realtime
 
     with attach(name) as db:
-        note = keep_off_realtime(db)  # before the server's threads start
-        if note:
-            print(f"rtcosim foxglove: {note}", file=sys.stderr, flush=True)
-        return _serve(db, name, config, args)
+        placed = keep_off_realtime(db)  # before the server's threads start
+        return _serve(db, name, config, args, placed)
 
 
-def _serve(db, name, config, args) -> int:
+def _serve(db, name, config, args, placed) -> int:
     from io_clients.foxglove import LiveServer, is_loopback
 
     with LiveServer(db, config) as live:
@@ -46,6 +44,8 @@ def _serve(db, name, config, args) -> int:
               f"{'tick' if live.every == 1 else f'{live.every}th tick'}) and /rtcosim/events; writes "
               f"{'allowed (/rtcosim/set, parameters)' if args.allow_writes else 'off (--allow-writes)'}; "
               "open it in Foxglove: Open connection > Foxglove WebSocket", flush=True)
+        if placed:
+            print(f"  {placed}", flush=True)
         if not is_loopback(args.host):
             print(f"warning: serving on {args.host}: anyone who reaches port {live.port} sees every signal"
                   + (" and can set the writable ones" if args.allow_writes else ""), file=sys.stderr, flush=True)

@@ -30,22 +30,12 @@ def _attach(name: str, wait: float):
         try:
             db = rtdb.attach(name)
             if db.state in ("running", "paused") or time.monotonic() > deadline:
-                _keep_off(db, "rtcosim io")
                 return db
             db.close()
         except RtdbError:
             if time.monotonic() > deadline:
                 raise
         time.sleep(0.02)
-
-
-def _keep_off(db, who: str) -> None:
-    """Move this client off the run's real-time cores (before its threads start)."""
-    from rtdb.cpus import keep_off_realtime
-
-    note = keep_off_realtime(db)
-    if note:
-        print(f"{who}: {note}", file=sys.stderr, flush=True)
 
 
 def _describe(ep) -> str:
@@ -73,6 +63,9 @@ def _cmd_run(args) -> int:
     old = signal.signal(signal.SIGTERM, on_term)
     why = None
     try:
+        from rtdb.cpus import keep_off_realtime
+
+        placed = keep_off_realtime(db)  # before the bridges' threads start
         try:
             try:
                 bridge = Bridge(db, bench, zenoh_config=args.zenoh_config)
@@ -86,7 +79,8 @@ def _cmd_run(args) -> int:
                         pass
                 raise
             print(f"bridges of {args.mapping} attached to '{db.name}': "
-                  + ", ".join(_describe(ep) for ep in bridge.endpoints.values()), file=sys.stderr, flush=True)
+                  + ", ".join(_describe(ep) for ep in bridge.endpoints.values())
+                  + (f" ({placed})" if placed else ""), file=sys.stderr, flush=True)
             why = bridge.wait()
         except KeyboardInterrupt:  # Ctrl-C or SIGTERM: stop the bridges cleanly, leave the run alone
             why = "interrupted"
