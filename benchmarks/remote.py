@@ -85,40 +85,60 @@ def _result(p, q):
                 raise SystemExit(f"benchmark child failed (exit code {p.exitcode})")
 
 
-def _echo_floor(host: str, n: int, queue) -> None:
-    """Median round trip (us) of a small query to the echo queryable at ``host``."""
+def _echo_floor(host: str, n: int, kind: str, queue) -> None:
+    """Median round trip (us) of a small message to the echo server at ``host``: ``pubsub``
+    (a put answered by a put, the path the remote worker uses) or ``query`` (query/reply)."""
     import zenoh
 
-    from orchestrator.engine.remote import session_config
+    from orchestrator.engine.remote import _express, session_config
 
     s = zenoh.open(session_config(connect=[host]))
-    q = s.declare_querier("rtcosim/bench/echo", timeout=2.0)
-    while not q.matching_status.matching:
-        time.sleep(0.001)
+    payload = bytes(44)  # the size of a one-input step request
     lat = []
-    for _ in range(n):
-        t = time.perf_counter_ns()
-        r = q.get(payload=b'{"op":"step","t":0.001,"sets":[[0,[1],[0.5]]]}').recv()
-        lat.append(time.perf_counter_ns() - t)
-        assert r.ok is not None
-    s.close()
+    if kind == "query":
+        q = s.declare_querier("rtcosim/bench/echo", timeout=2.0)
+        while not q.matching_status.matching:
+            time.sleep(0.001)
+        for _ in range(n):
+            t = time.perf_counter_ns()
+            r = q.get(payload=payload).recv()
+            lat.append(time.perf_counter_ns() - t)
+            assert r.ok is not None
+    else:
+        sub = s.declare_subscriber("rtcosim/bench/pong")
+        pub = s.declare_publisher("rtcosim/bench/ping", **_express(zenoh))
+        while not pub.matching_status.matching:
+            time.sleep(0.001)
+        time.sleep(0.2)  # the server's publisher learns of our subscriber
+        for _ in range(n):
+            t = time.perf_counter_ns()
+            pub.put(payload)
+            sub.recv()
+            lat.append(time.perf_counter_ns() - t)
     queue.put(statistics.median(lat) / 1e3)
+    queue.close()
+    queue.join_thread()
+    os._exit(0)  # no session close: it may wait for the peer
 
 
 def _bare_requests(host: str, fmu: str, n: int, queue) -> None:
-    """Median time (us) of one step request to the worker at ``host`` outside the tick loop:
-    the floor plus the worker's own cost (hand-off to its main thread, JSON, FMI calls)."""
-    from orchestrator.engine.remote import RemoteLink, fmu_sha256
+    """Median time (us) of one binary step request to the worker at ``host`` outside the
+    tick loop: the floor plus the worker's own cost (its main thread, the FMI calls)."""
+    import struct
+
+    from orchestrator.engine.remote import _STEP, RemoteLink, fmu_sha256
 
     link = RemoteLink(host, ["g"], timeout=5.0)
     link.call({"op": "open", "id": "0", "name": "g", "fmu": os.path.basename(fmu), "sha256": fmu_sha256(fmu),
                "guid": ""}, init=True)
     link.call({"op": "init", "id": "0", "start": 0.0, "stop": None, "tolerance": None, "values": []}, init=True)
     link.call({"op": "exit_init", "id": "0"}, init=True)
+    link.call({"op": "layout", "id": "0", "sets": [[0, [1]]], "gets": [[0, [3]]]}, init=True)
     lat = []
     for k in range(n):
         t = time.perf_counter_ns()
-        link.call({"op": "step", "id": "0", "t": k * H, "h": H, "sets": [[0, [1], [0.5]]], "gets": [[0, [3]]]})
+        seq = link.next_seq()
+        link.exchange(_STEP.pack(83, seq, 0, k * H, H) + struct.pack("<d", 0.5), seq)
         lat.append(time.perf_counter_ns() - t)
     link.call({"op": "close", "id": "0"}, init=True)
     link.close()
@@ -136,36 +156,34 @@ def _bare(host: str, fmu: str, n: int) -> float:
 ECHO_SERVER = """
 import sys, time, zenoh
 sys.path.insert(0, {root!r})
-from orchestrator.engine.remote import session_config
+from orchestrator.engine.remote import _express, session_config
 s = zenoh.open(session_config(listen=[{host!r}]))
 def on(q):
     q.reply(q.key_expr, q.payload.to_bytes()); q.drop()
 qq = s.declare_queryable("rtcosim/bench/echo", on)
+pub = s.declare_publisher("rtcosim/bench/pong", **_express(zenoh))
+sub = s.declare_subscriber("rtcosim/bench/ping")
 print("ready", flush=True)
-sys.stdin.read()
-import os; os._exit(0)  # no session close: it may wait for the peer that just left
+while True:  # as the worker: its main thread waits in zenoh's channel and answers
+    pub.put(sub.recv().payload.to_bytes())
 """
 
 
-def _floor(host: str, n: int, netns: str | None = None) -> float:
+def _floor(host: str, n: int, netns: str | None = None, kind: str = "pubsub") -> float:
     cmd = [sys.executable, "-c", ECHO_SERVER.format(root=str(ROOT), host=host)]
     if netns:
         cmd = ["ip", "netns", "exec", netns] + cmd
-    server = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    server = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True)
     try:
         assert server.stdout.readline().strip() == "ready"
         ctx = mp.get_context("spawn")
         q = ctx.Queue()
-        p = ctx.Process(target=_echo_floor, args=(host, n, q))
+        p = ctx.Process(target=_echo_floor, args=(host, n, kind, q))
         p.start()
         return _result(p, q)
     finally:
-        server.stdin.close()
-        try:
-            server.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
+        server.kill()
+        server.wait()
 
 
 class _Worker:
@@ -216,6 +234,34 @@ def _netns():
     return ns, f"{net}.2", cleanup
 
 
+def _codec_costs(n: int = 20000) -> tuple[float, float]:
+    """Per step (us), in this process: the former JSON request and reply (encode and decode
+    both ways, one input and one output) against the binary header and values."""
+    import struct
+
+    from orchestrator.engine.remote import _DONE, _STEP
+
+    def per(fn):
+        t = time.perf_counter_ns()
+        for k in range(n):
+            fn(k)
+        return (time.perf_counter_ns() - t) / n / 1e3
+
+    def as_json(k):
+        req = json.dumps({"op": "step", "id": "0", "t": k * H, "h": H, "sets": [[0, [1], [0.5 + k]]],
+                          "gets": [[0, [3]]], "run": "abcdef012345"}, separators=(",", ":"))
+        m = json.loads(req)
+        rep = json.dumps({"st": "ok", "out": [[-0.25 * m["sets"][0][2][0]]]}, separators=(",", ":"))
+        return json.loads(rep)["out"][0][0]
+
+    def as_binary(k):
+        req = _STEP.pack(83, k, 0, k * H, H) + struct.pack("<d", 0.5 + k)
+        _STEP.unpack_from(req)
+        rep = _DONE.pack(82, 0, k, k * H + H) + struct.pack("<d", -0.25)
+        return _DONE.unpack_from(rep)[2]
+    return per(as_json), per(as_binary)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer ticks and repeats (finishes within 60 s)")
@@ -236,6 +282,7 @@ def main() -> None:
         w.stop()
     floor_host = f"tcp/127.0.0.1:{_free_port()}"
     loop_floor = _floor(floor_host, echoes)
+    query_floor = _floor(f"tcp/127.0.0.1:{_free_port()}", echoes, kind="query")
     rows.append(("remote, loopback", loop, loop_floor))
     ns = _netns()
     if ns is not None:
@@ -262,6 +309,9 @@ def main() -> None:
         print(f"{name:36s} {us:9.1f} {extra:15.1f} {fl} {ratio}")
     print(f"one step request to the worker outside the tick loop: {bare:.1f} us over loopback "
           f"(floor {loop_floor:.1f})" + (f", {ns_bare:.1f} us over the veth link" if ns is not None else ""))
+    print(f"zenoh round trip by query/reply instead of put/subscribe: {query_floor:.1f} us over loopback")
+    js, binary = _codec_costs()
+    print(f"encoding and decoding one step's request and reply: JSON {js:.1f} us, binary {binary:.1f} us")
     print(json.dumps({n: round(u, 2) for n, u, _f in rows}))
     print(f"headline: remote worker cost per tick = {loop - local1:.0f} us")
 

@@ -4,28 +4,52 @@ drives them over zenoh under the same stepping contract.
 Roles:
 
   remote worker (``serve_worker``, ``rtcosim worker --listen EP``): a zenoh peer that
-      listens on EP and answers one queryable, ``rtcosim/worker/rpc``. It instantiates the
-      components asked of it from its own copies of the FMUs (``fmus_dir``), refusing an
-      FMU whose sha256 differs from the coordinator's, and steps them when asked. All FMI
-      calls happen in its main thread, in the order the requests arrive.
+      listens on EP, subscribes to ``rtcosim/worker/req/<run>`` and answers each request
+      on ``rtcosim/worker/rep/<run>``. It instantiates the components asked of it from its
+      own copies of the FMUs (``fmus_dir``), refusing an FMU whose sha256 differs from the
+      coordinator's, and steps them when asked. All FMI calls happen in its main thread,
+      in the order the requests arrive; a queryable, ``rtcosim/worker/status``, answered
+      in zenoh's own thread, says which step is under way (so a hung FMU is named).
   proxy (``RemoteSlave``, on the coordinator's machine): stands in for the FMU in a local
       worker process of its own (one per remote host, see workers.py). It offers the Slave
       interface for initialization and, for the compiled tick loop, FMI-shaped C callbacks
-      (ctypes): the set calls collect the inputs, doStep sends them with the step in one
-      request and gets back the outputs the get calls then hand over. So commits,
-      transfers, overrides, the hand-off between workers and the watchdog are exactly
-      those of a local worker, and the results are bit-identical (JSON floats round-trip
-      exactly: Python writes the shortest repr that reads back to the same double).
+      (ctypes): the set calls copy the inputs into one request buffer, doStep sends it and
+      waits for the reply, whose bytes the get calls copy out. So commits, transfers,
+      overrides, the hand-off between workers and the watchdog are exactly those of a
+      local worker.
+
+Wire format. Initialization and control requests are JSON (``{"op": ..., "seq": n}``),
+rare and readable. The tick's step is binary, one message each way: after the first
+step (JSON, which shows the proxy the tick loop's batches: wire type and value
+references of every set and get call), the two sides agree a fixed layout (op
+``layout``: the worker answers the byte sizes it computed and the proxy checks them) and
+from then on a step request is the header ``_STEP`` (kind, seq, component, t, h)
+followed by every input batch's raw values in the wire's C type, in call order, and the
+reply is ``_DONE`` (kind, status, seq, last successful time) followed by every output
+batch's raw values (or, on failure, the worker's one-line message). Raw C values copy
+bit for bit, so the results are bit-identical to the local run; each side checks the
+length of every message against the layout (and the proxy each call's wire type, count
+and value-reference array) and refuses a mismatch. No per-signal Python on either side:
+one memmove per batch on the proxy, one FMI call per batch on the worker.
+
+Transport. Put/subscribe, not query/reply: one zenoh round trip of each measured
+about 120 against 160 to 190 us on loopback (benchmarks/remote_paths.py). Both sides
+wait in zenoh's channel (Rust, the GIL released), not in Python callbacks. Publishers
+are express (no batching delay) with congestion control BLOCK (a request is never
+dropped).
 
 Placement: the SSP annotation ``<rt:Component host="tcp/10.0.0.2:7447"/>`` or
 ``RunOptions.remote`` ((component, host) pairs, ``--remote comp=host``; it wins over the
 annotation). A host is a zenoh locator; ``10.0.0.2`` and ``10.0.0.2:7447`` mean
 ``tcp/10.0.0.2:7447``.
 
-Loss: a request without a reply within ``timeout`` (half the watchdog, so the proxy
-answers before the supervisor's watchdog fires), or with no worker answering at all (it
-was killed: zenoh says so at once), marks the link lost; the step fails and the run
-stops with one message naming the host and its components.
+Loss: no reply within ``timeout`` (half the watchdog, so the proxy answers before the
+supervisor's watchdog fires) or the worker's subscriber gone (it was killed: zenoh says
+so at once, through a matching listener) marks the link lost; the step fails and the run
+stops with one message naming the host and its components. Before saying so after a
+timeout, the proxy asks the worker's status queryable: a worker that answers that a
+component's step is still under way is reported as that component's step not returning
+(a hung FMU), one that does not answer as lost.
 
 Zenoh defaults (as the bridges'): peer mode, multicast and gossip scouting off, no shared
 memory; the worker listens on the endpoint given, the coordinator listens nowhere and
@@ -38,8 +62,8 @@ import ctypes
 import hashlib
 import json
 import os
-import queue
 import signal
+import struct
 import sys
 import threading
 import time
@@ -47,14 +71,19 @@ import uuid
 from ctypes import POINTER, c_bool, c_double, c_int, c_int32, c_size_t, c_uint32, c_void_p
 
 from orchestrator.errors import ConfigError, SimulationError
-from orchestrator.fmi.description import STORE_STR, WIRE_BOOL2, WIRE_F64, WIRE_I32, WIRE_STR
+from orchestrator.fmi.description import STORE_STR, WIRE_BOOL, WIRE_BOOL2, WIRE_F64, WIRE_I32, WIRE_STR
 
 __all__ = ["DEFAULT_PORT", "KEY", "RemoteFactory", "RemoteLink", "RemoteSlave", "RemoteWorkerError", "fmu_sha256",
            "locator", "place_remote", "remote_hosts", "serve_worker", "session_config"]
 
-KEY = "rtcosim/worker/rpc"
+KEY = "rtcosim/worker"  # requests on KEY/req/<run>, replies on KEY/rep/<run>, KEY/status
 DEFAULT_PORT = 7447
 CONNECT_TIMEOUT_S = 5.0  # reaching the worker, and each request during initialization
+_STEP = struct.Struct("<BxxxIIdd")  # b"S", seq, component id, t, h; then the inputs
+_DONE = struct.Struct("<BBxxId")  # b"R", status (_OK/_ENDED/_FAILED), seq, last time; then the outputs
+_OK, _ENDED, _FAILED = 0, 1, 2
+_TIMED_OUT, _GONE = ord("T"), ord("G")  # local marks in the proxy's reply channel (see RemoteLink)
+_WAKE = "_wake"  # the worker's own wake-up samples (signals, stop()), never from the network
 _sha_cache: dict[tuple[str, int, int], str] = {}
 _ABANDONED: list = []  # sessions to lost workers, never closed (see RemoteLink.close)
 
@@ -160,10 +189,19 @@ def place_remote(plan, workers: list[int], hosts: dict[str, str]) -> tuple[list[
 
 
 # ---------------------------------------------------------------------------------- coordinator side
+def _express(zenoh, **kw):
+    return dict(express=True, congestion_control=zenoh.CongestionControl.BLOCK, **kw)
+
+
 class RemoteLink:
     """One zenoh session to one remote worker (a proxy worker process owns it).
-    ``call`` sends one request and returns the reply; a lost worker raises
-    RemoteWorkerError and every later call fails at once."""
+    ``call`` (JSON) and ``exchange`` (bytes) send one request and return its reply; a lost
+    worker raises RemoteWorkerError and every later call fails at once.
+
+    The reply channel is zenoh's FIFO (the caller blocks in Rust, no Python callback per
+    reply). Two things besides the worker write into it, session-locally: a watch thread
+    when a request's time is up (``_TIMED_OUT``, with the request's seq) and the request
+    publisher's matching listener when the worker's subscriber disappears (``_GONE``)."""
 
     def __init__(self, host: str, components: list[str], *, timeout: float, config_file: str | None = None):
         import zenoh
@@ -172,47 +210,132 @@ class RemoteLink:
         self.lost: str | None = None
         self.run_id = uuid.uuid4().hex[:12]
         self._open = 0
+        self._seq = 0
+        self._waiting: tuple[int, float] | None = None  # (seq, deadline) of the request in flight
+        self._gone = False
+        self._closed = threading.Event()
         try:
             self.session = zenoh.open(session_config(connect=[host], config_file=config_file))
         except ConfigError:
             raise
         except Exception as exc:  # noqa: BLE001 - zenoh's ZError: reported in one line
             raise RemoteWorkerError(f"remote worker {host}: cannot open a zenoh session ({_short(exc)})") from None
-        self._querier = self.session.declare_querier(KEY, timeout=self.timeout)
-        self._init_querier = self.session.declare_querier(KEY, timeout=CONNECT_TIMEOUT_S)
+        s = self.session
+        self._rep = s.declare_subscriber(f"{KEY}/rep/{self.run_id}")
+        self._mark = s.declare_publisher(f"{KEY}/rep/{self.run_id}", allowed_destination=zenoh.Locality.SESSION_LOCAL)
+        self._req = s.declare_publisher(f"{KEY}/req/{self.run_id}", **_express(zenoh))
         deadline = time.monotonic() + CONNECT_TIMEOUT_S
-        while not self._init_querier.matching_status.matching:
+        while not self._req.matching_status.matching:
             if time.monotonic() > deadline:
                 self.close()
                 raise RemoteWorkerError(f"remote worker {host} (components {', '.join(self.components)}): not reached "
                                         f"within {CONNECT_TIMEOUT_S:g} s; start `rtcosim worker --listen {host}` there "
                                         "and check the network (and, with TLS, the certificates)")
             time.sleep(0.002)
+        self._matching = self._req.declare_matching_listener(self._on_matching)
+        self._watch = threading.Thread(target=self._watch_deadlines, name="rtcosim-remote-watch", daemon=True)
+        self._watch.start()
 
     def describe(self) -> str:
         return f"remote worker {self.host} (components {', '.join(self.components)})"
 
-    def call(self, msg: dict, *, init: bool = False) -> dict:
+    def _on_matching(self, status) -> None:  # zenoh's thread, on a change only
+        if not status.matching and not self._gone:
+            self._gone = True
+            self._mark_reply(bytes([_GONE]))
+
+    def _mark_reply(self, data: bytes) -> None:
+        try:
+            self._mark.put(data)
+        except Exception:  # noqa: BLE001, S110 - the session is closing: nobody waits any more
+            pass
+
+    def _watch_deadlines(self) -> None:
+        """Marks the request in flight as timed out once its deadline passed (checked every
+        few ms: the step's own path pays only for storing the deadline)."""
+        poll = min(0.05, max(0.005, self.timeout / 20))
+        while not self._closed.wait(poll):
+            w = self._waiting
+            if w is not None and time.monotonic() > w[1]:
+                self._waiting = None
+                self._mark_reply(bytes([_TIMED_OUT]) + struct.pack("<I", w[0]))
+
+    def next_seq(self) -> int:
+        self._seq = (self._seq + 1) & 0xFFFFFFFF
+        return self._seq
+
+    def exchange(self, payload: bytes, seq: int, *, wait: float | None = None) -> bytes:
+        """Send ``payload`` (a request carrying ``seq``) and return the worker's reply
+        (the first one that carries ``seq``: a late reply to an earlier request is dropped)."""
         if self.lost:
             raise RemoteWorkerError(self.lost)
-        msg["run"] = self.run_id
-        querier = self._init_querier if init else self._querier
-        wait = CONNECT_TIMEOUT_S if init else self.timeout
+        wait = self.timeout if wait is None else wait
+        if self._gone:
+            self._lose("no reply (the worker is gone)")
+        self._waiting = (seq, time.monotonic() + wait)
+        self._req.put(payload)
+        while True:
+            try:
+                data = self._rep.recv().payload.to_bytes()
+            except Exception:  # noqa: BLE001 - the channel closed: the session is gone
+                self._waiting = None
+                self._lose("no reply (the worker is gone)")
+            kind = data[0] if data else 0
+            if kind == _GONE:
+                self._waiting = None
+                self._lose("no reply (the worker is gone)")
+            if kind == _TIMED_OUT:
+                if len(data) == 5 and struct.unpack_from("<I", data, 1)[0] == seq:
+                    self._timed_out(wait)
+                continue
+            if kind == ord("R") and len(data) >= _DONE.size:
+                got = _DONE.unpack_from(data)[2]
+            elif kind == ord("{"):
+                got = json.loads(data).get("seq")
+            else:
+                continue
+            if got == seq:
+                self._waiting = None
+                return data
+
+    def _lose(self, why: str):
+        self.lost = f"{self.describe()} lost: {why}"
+        raise RemoteWorkerError(self.lost)
+
+    def _timed_out(self, wait: float):
+        """No reply within ``wait``: ask the worker's status queryable what it is doing."""
+        probe = min(1.0, max(0.2, wait / 4))
+        state = None
         try:
-            reply = querier.get(payload=json.dumps(msg, separators=(",", ":"))).recv()
-        except Exception:  # noqa: BLE001 - the handler closed without a reply: nobody answered (worker gone)
-            reply = None
-        if reply is None or reply.ok is None:
-            why = ("no reply (the worker is gone)" if reply is None else
-                   f"no reply within {wait:g} s (the network, the worker or its FMU stopped answering)")
-            self.lost = f"{self.describe()} lost: {why}"
+            for reply in self.session.get(f"{KEY}/status", payload=self.run_id, timeout=probe):
+                if reply.ok is not None:
+                    state = json.loads(reply.ok.payload.to_bytes())
+                    break
+        except Exception:  # noqa: BLE001, S110 - no answer is an answer: the worker is unreachable
+            pass
+        busy = (state or {}).get("busy")
+        if busy:
+            whose = "" if busy.get("run") == self.run_id else " of another run"
+            self.lost = (f"{self.describe()}: the step of component '{busy.get('name')}'{whose} did not return within "
+                         f"{wait:g} s (its FMU hangs on that host; the worker answers, its FMU does not)")
             raise RemoteWorkerError(self.lost)
-        body = json.loads(reply.ok.payload.to_bytes())
+        if state is not None:
+            self._lose(f"no reply within {wait:g} s, though the worker answers (it dropped the request?)")
+        self._lose(f"no reply within {wait:g} s (the network or the worker stopped answering)")
+
+    def call(self, msg: dict, *, init: bool = False) -> dict:
+        """One JSON request (initialization and control) and its JSON reply."""
+        seq = self.next_seq()
+        msg["seq"] = seq
+        data = self.exchange(json.dumps(msg, separators=(",", ":")).encode(), seq,
+                             wait=CONNECT_TIMEOUT_S if init else self.timeout)
+        body = json.loads(data) if data[:1] == b"{" else {"error": "a binary reply to a JSON request"}
         if "error" in body:
             raise RemoteWorkerError(f"{self.describe()}: {body['error']}")
         return body
 
     def close(self) -> None:
+        self._closed.set()
         s, self.session = getattr(self, "session", None), None
         if s is not None and self.lost:
             # closing (or dropping) the session would wait ~10 s for a peer that is gone, then
@@ -240,10 +363,21 @@ def _wire_ctypes():
     return _WIRE_CTYPES
 
 
+def _layout_sizes(batches) -> list[int]:
+    """Byte size of each (wire, vrs) batch's values on the wire."""
+    table = _wire_ctypes()
+    return [ctypes.sizeof(table[int(w)]) * len(vrs) for w, vrs in batches]
+
+
 class RemoteSlave:
     """The proxy of one component stepped by a remote worker (see the module docstring).
     Call order as for a Slave; ``native()`` after ``exit_initialization``. ``failure``
-    holds the one-line reason after a step failed (the worker reports it)."""
+    holds the one-line reason after a step failed (the worker reports it).
+
+    The tick loop's callbacks: the first step goes as JSON and each get after it asks
+    on its own, which shows the batches (wire, count, value-reference array of each set
+    and get call, in order); at the next call the layout is agreed with the worker and
+    every later step is one binary request and reply."""
 
     def __init__(self, comp, link: RemoteLink, index: int):
         self.name, self.description, self.link = comp.name, comp.description, link
@@ -251,53 +385,66 @@ class RemoteSlave:
         self.time: float | None = None
         self.failure: str | None = None
         self.log: list[str] = []
-        self._id = f"{index}"
+        self._id = index
         self._closed = False
-        self._sets: list = []
-        self._gets: list = []  # (wire, vrs) the tick loop asked after the last step, in order
-        self._prefetched: list = []
-        self._terminated, self._last = False, 0.0
         self._callbacks: list = []
-        link.call({"op": "open", "id": self._id, "name": comp.name, "fmu": os.path.basename(comp.fmu),
+        self._terminated, self._last = False, 0.0
+        # learning (the first step): the batches seen, as (wire, n, vrs address, vrs)
+        self._sets_seen: list = []
+        self._gets_seen: list = []
+        self._stepped = False
+        self._json_sets: list = []
+        # agreed (every later step): slots (wire, n, vrs address, offset, bytes) and buffers
+        self._fast = False
+        self._set_slots: list = []
+        self._get_slots: list = []
+        self._set_i = self._get_i = 0
+        self._req = self._rep = None
+        self._req_addr = self._rep_addr = 0
+        link.call({"op": "open", "id": str(index), "name": comp.name, "fmu": os.path.basename(comp.fmu),
                    "sha256": fmu_sha256(comp.fmu), "guid": comp.description.guid}, init=True)
         link._open += 1
 
     # -- the Slave interface (initialization, Python side) ---------------------------------
+    def _call(self, msg: dict, **kw) -> dict:
+        msg["id"] = str(self._id)
+        return self.link.call(msg, **kw)
+
     def set(self, wire: int, vrs, values) -> None:
         if len(vrs):
-            self.link.call({"op": "set", "id": self._id, "wire": wire, "vrs": list(vrs), "values": list(values)},
-                           init=True)
+            self._call({"op": "set", "wire": wire, "vrs": list(vrs), "values": list(values)}, init=True)
 
     def get(self, wire: int, vrs) -> list:
         if not len(vrs):
             return []
-        return self.link.call({"op": "get", "id": self._id, "wire": wire, "vrs": list(vrs)}, init=True)["values"]
+        return self._call({"op": "get", "wire": wire, "vrs": list(vrs)}, init=True)["values"]
 
     def set_value(self, var, value) -> None:
-        self.link.call({"op": "set_value", "id": self._id, "var": var.name,
-                        "value": list(value) if var.is_array else value}, init=True)
+        self._call({"op": "set_value", "var": var.name, "value": list(value) if var.is_array else value}, init=True)
 
     def initialize_with(self, values, start: float, stop: float | None = None, tolerance: float | None = None,
                         on_set=None) -> None:
         self.time = start
-        self.link.call({"op": "init", "id": self._id, "start": start, "stop": stop, "tolerance": tolerance,
-                        "values": [[var.name, list(v) if var.is_array else v] for var, v in values]}, init=True)
+        self._call({"op": "init", "start": start, "stop": stop, "tolerance": tolerance,
+                    "values": [[var.name, list(v) if var.is_array else v] for var, v in values]}, init=True)
         if on_set is not None:
             for var, value in values:
                 on_set(var, value)
 
     def exit_initialization(self) -> None:
-        self.link.call({"op": "exit_init", "id": self._id}, init=True)
+        self._call({"op": "exit_init"}, init=True)
 
     def do_step(self, t: float, h: float):
         from orchestrator.fmi.slave import StepResult
 
-        body = self.link.call({"op": "step", "id": self._id, "t": t, "h": h, "sets": [], "gets": []})
+        body = self._call({"op": "step", "t": t, "h": h, "sets": []})
+        if "fail" in body:
+            raise RemoteWorkerError(f"component '{self.name}' on {self.link.host}: {body['fail']}")
         return StepResult("terminated", body["last"]) if body["st"] == "terminated" else StepResult("ok")
 
     def terminate(self) -> None:
         if not self.link.lost:
-            self.link.call({"op": "terminate", "id": self._id}, init=True)
+            self._call({"op": "terminate"}, init=True)
 
     def close(self) -> None:
         if self._closed:
@@ -305,7 +452,7 @@ class RemoteSlave:
         self._closed = True
         if not self.link.lost:
             try:
-                self.link.call({"op": "close", "id": self._id}, init=True)
+                self._call({"op": "close"}, init=True)
             except SimulationError:
                 pass
         self.link._open -= 1
@@ -313,51 +460,114 @@ class RemoteSlave:
             self.link.close()
 
     # -- the tick loop's side: FMI-shaped C callbacks ---------------------------------------
+    def _agree(self) -> None:
+        """Agree the binary layout with the worker (after the first step's calls)."""
+        sets = [[w, vrs] for w, _n, _a, vrs in self._sets_seen]
+        gets = [[w, vrs] for w, _n, _a, vrs in self._gets_seen]
+        body = self._call({"op": "layout", "sets": sets, "gets": gets})
+        in_sizes, out_sizes = _layout_sizes(sets), _layout_sizes(gets)
+        if body.get("in") != sum(in_sizes) or body.get("out") != sum(out_sizes):
+            raise RemoteWorkerError(f"{self.link.describe()}: component '{self.name}': the worker computed "
+                                    f"{body.get('in')}/{body.get('out')} bytes of inputs/outputs per step, this side "
+                                    f"{sum(in_sizes)}/{sum(out_sizes)}; use the same rtcosim version on both hosts")
+        off = _STEP.size
+        for (w, n, addr, _v), size in zip(self._sets_seen, in_sizes):
+            self._set_slots.append((w, n, addr, off, size))
+            off += size
+        self._req = ctypes.create_string_buffer(off)
+        self._req_addr = ctypes.addressof(self._req)
+        off = _DONE.size
+        for (w, n, addr, _v), size in zip(self._gets_seen, out_sizes):
+            self._get_slots.append((w, n, addr, off, size))
+            off += size
+        self._rep_len = off
+        self._rep = ctypes.create_string_buffer(off)
+        self._rep_addr = ctypes.addressof(self._rep)
+        self._fast = True
+
+    def _fail(self, exc: BaseException, t) -> int:
+        if isinstance(exc, SimulationError):
+            self.failure = f"{exc} at t={t:.6g} s; the run was stopped, results so far are kept"
+        else:  # a bug: a callback must not raise into C
+            self.failure = f"component '{self.name}' on {self.link.host}: internal error {type(exc).__name__}: {exc}"
+        return 4
+
     def _step(self, t: float, h: float) -> int:
         try:
             self.time = t
-            self._prefetched = []
-            body = self.link.call({"op": "step", "id": self._id, "t": t, "h": h, "sets": self._sets,
-                                   "gets": self._gets})
-            self._sets = []
-            if "fail" in body:
-                self.failure = f"component '{self.name}' on {self.link.host}: {body['fail']}"
+            if not self._fast and self._stepped:
+                self._agree()
+            if not self._fast:
+                body = self._call({"op": "step", "t": t, "h": h, "sets": self._json_sets})
+                self._json_sets = []
+                self._stepped = True
+                if "fail" in body:
+                    self.failure = f"component '{self.name}' on {self.link.host}: {body['fail']}"
+                    return 3
+                self._terminated = body["st"] == "terminated"
+                self._last = float(body.get("last", t + h))
+                return 0
+            if self._set_i != len(self._set_slots):
+                raise RemoteWorkerError(f"component '{self.name}': {self._set_i} input batches this step, "
+                                        f"{len(self._set_slots)} agreed")
+            self._set_i = self._get_i = 0
+            seq = self.link.next_seq()
+            _STEP.pack_into(self._req, 0, 83, seq, self._id, t, h)  # 83: b"S"
+            data = self.link.exchange(self._req.raw, seq)
+            _kind, status, _seq, last = _DONE.unpack_from(data)
+            if status == _FAILED:
+                self.failure = (f"component '{self.name}' on {self.link.host}: "
+                                f"{data[_DONE.size:].decode(errors='replace')}")
                 return 3
-            self._prefetched = list(zip(self._gets, body["out"]))
-            self._terminated = body["st"] == "terminated"
-            self._last = float(body.get("last", t + h))
+            if len(data) != self._rep_len:
+                raise RemoteWorkerError(f"{self.link.describe()}: component '{self.name}': a reply of {len(data)} "
+                                        f"bytes, the agreed layout has {self._rep_len}")
+            ctypes.memmove(self._rep_addr, data, self._rep_len)
+            self._terminated, self._last = status == _ENDED, last
             return 0
-        except SimulationError as exc:
-            self.failure = f"{exc} at t={t:.6g} s; the run was stopped, results so far are kept"
-            return 4
         except BaseException as exc:  # noqa: BLE001 - a callback must not raise into C
-            self.failure = f"component '{self.name}' on {self.link.host}: internal error {type(exc).__name__}: {exc}"
-            return 4
+            return self._fail(exc, t)
 
-    def _getter(self, wire, vrs_p, n, out):
+    def _setter(self, wire, vr_addr, n, val_addr) -> int:
         try:
-            vrs = [vrs_p[i] for i in range(n)]
-            if self._prefetched and self._prefetched[0][0] == [wire, vrs]:
-                values = self._prefetched.pop(0)[1]
-            else:  # first step: ask, and fetch with every later step
-                self._gets.append([wire, vrs])
-                values = self.link.call({"op": "get", "id": self._id, "wire": wire, "vrs": vrs})["values"]
+            if self._stepped and not self._fast:
+                self._agree()
+            if self._fast:
+                i = self._set_i
+                w, n_, addr, off, size = self._set_slots[i]
+                if w != wire or n_ != n or addr != vr_addr:
+                    raise RemoteWorkerError(f"component '{self.name}': input batch {i} is not the agreed one")
+                self._set_i = i + 1
+                ctypes.memmove(self._req_addr + off, val_addr, size)
+                return 0
+            ct = _wire_ctypes()[wire]
+            vrs = list((c_uint32 * n).from_address(vr_addr))
+            self._sets_seen.append((wire, n, vr_addr, vrs))
+            self._json_sets.append([wire, vrs, [bool(v) if wire == WIRE_BOOL else v
+                                                for v in (ct * n).from_address(val_addr)]])
+            return 0
+        except BaseException as exc:  # noqa: BLE001
+            return self._fail(exc, self.time or 0.0)
+
+    def _getter(self, wire, vr_addr, n, out_addr) -> int:
+        try:
+            if self._fast:
+                i = self._get_i
+                w, n_, addr, off, size = self._get_slots[i]
+                if w != wire or n_ != n or addr != vr_addr:
+                    raise RemoteWorkerError(f"component '{self.name}': output batch {i} is not the agreed one")
+                self._get_i = i + 1
+                ctypes.memmove(out_addr, self._rep_addr + off, size)
+                return 0
+            vrs = list((c_uint32 * n).from_address(vr_addr))
+            self._gets_seen.append((wire, n, vr_addr, vrs))
+            values = self._call({"op": "get", "wire": wire, "vrs": vrs})["values"]
+            out = (_wire_ctypes()[wire] * n).from_address(out_addr)
             for i, v in enumerate(values):
                 out[i] = v
             return 0
-        except SimulationError as exc:
-            self.failure = f"{exc} at t={self.time:.6g} s; the run was stopped, results so far are kept"
-            return 4
         except BaseException as exc:  # noqa: BLE001
-            self.failure = f"component '{self.name}': internal error {type(exc).__name__}: {exc}"
-            return 4
-
-    def _setter(self, wire, vrs_p, n, values):
-        try:
-            self._sets.append([wire, [vrs_p[i] for i in range(n)], [values[i] for i in range(n)]])
-            return 0
-        except BaseException:  # noqa: BLE001
-            return 4
+            return self._fail(exc, self.time or 0.0)
 
     def native(self):
         from orchestrator.fmi.slave import NativeHandle
@@ -367,14 +577,14 @@ class RemoteSlave:
         wires = [w for w in table if w != WIRE_STR] if v3 else [WIRE_F64, WIRE_I32, WIRE_BOOL2]
         keep = self._callbacks
         setters, getters = {}, {}
+        # pointers as plain addresses (c_void_p): no ctypes pointer objects per call
         for wire in wires:
-            ct = table[wire]
             if v3:
-                proto = ctypes.CFUNCTYPE(c_int, c_void_p, POINTER(c_uint32), c_size_t, POINTER(ct), c_size_t)
+                proto = ctypes.CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p, c_size_t)
                 s = proto(lambda i, vr, n, val, nv, w=wire: self._setter(w, vr, n, val))
                 g = proto(lambda i, vr, n, out, nv, w=wire: self._getter(w, vr, n, out))
             else:
-                proto = ctypes.CFUNCTYPE(c_int, c_void_p, POINTER(c_uint32), c_size_t, POINTER(ct))
+                proto = ctypes.CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
                 s = proto(lambda i, vr, n, val, w=wire: self._setter(w, vr, n, val))
                 g = proto(lambda i, vr, n, out, w=wire: self._getter(w, vr, n, out))
             keep += [s, g]
@@ -430,6 +640,75 @@ class RemoteFactory:
 class _Hosted:
     def __init__(self, slave, run: str):
         self.slave, self.run, self.seen = slave, run, time.monotonic()
+        self.fast: _FastStep | None = None
+
+
+class _FastStep:
+    """One hosted component's binary step (the agreed layout): the request is copied into
+    one buffer whose input slices are the C arrays the FMI set calls read, the get calls
+    write straight into the reply buffer; one FMI call per batch, no per-value Python."""
+
+    def __init__(self, slave, sets, gets, busy: list, run: str):
+        table = _wire_ctypes()
+        native = slave.native()
+        v3 = native.version == 3
+        self.slave, self.inst, self.busy, self.run = slave, native.instance, busy, run
+        args = (c_void_p, c_void_p, c_size_t, c_void_p) + ((c_size_t,) if v3 else ())
+        proto = ctypes.CFUNCTYPE(c_int, *args)
+
+        def batches(spec, buf, start, fns, prefix):
+            out, off = [], start
+            for wire, vrs in spec:
+                wire = int(wire)
+                if wire not in table or wire == WIRE_STR or wire not in fns:
+                    raise ValueError(f"wire type {wire} cannot travel in a binary step")
+                n = len(vrs)
+                vr = (c_uint32 * n)(*[int(v) for v in vrs])
+                size = ctypes.sizeof(table[wire]) * n
+                fn = proto(fns[wire])
+                extra = (n,) if v3 else ()
+                name = ("fmi3" if v3 else "fmi2") + prefix + slave._WIRE_FN[wire]
+                out.append((fn, ctypes.addressof(vr), n, ctypes.addressof(buf) + off, extra, name, vr))
+                off += size
+            return out, off
+
+        self.in_size = sum(_layout_sizes(sets))
+        self.out_size = sum(_layout_sizes(gets))
+        self.req = ctypes.create_string_buffer(_STEP.size + self.in_size)
+        self.rep = ctypes.create_string_buffer(_DONE.size + self.out_size)
+        self.sets, _ = batches(sets, self.req, _STEP.size, native.setters, "Set")
+        self.gets, _ = batches(gets, self.rep, _DONE.size, native.getters, "Get")
+
+    def step(self, data: bytes) -> bytes:
+        from orchestrator.errors import FmuCallError
+
+        _k, seq, _ident, t, h = _STEP.unpack_from(data)
+        if len(data) != len(self.req):
+            return _done(seq, _FAILED, f"a step request of {len(data)} bytes, the agreed layout has {len(self.req)}")
+        ctypes.memmove(self.req, data, len(data))
+        s, inst = self.slave, self.inst
+        self.busy[0] = (s.name, t, time.monotonic(), self.run)  # for the status queryable
+        try:
+            for fn, vr, n, arr, extra, name, _keep in self.sets:
+                st = fn(inst, vr, n, arr, *extra)
+                if st > 1:
+                    s._check(name, st)
+            res = s.do_step(t, h)
+            for fn, vr, n, arr, extra, name, _keep in self.gets:
+                st = fn(inst, vr, n, arr, *extra)
+                if st > 1:
+                    s._check(name, st)
+        except (FmuCallError, ValueError) as exc:
+            return _done(seq, _FAILED, str(exc).splitlines()[0])
+        finally:
+            self.busy[0] = None
+        ended = res.status == "terminated"
+        _DONE.pack_into(self.rep, 0, 82, _ENDED if ended else _OK, seq, res.last_time if ended else t + h)  # b"R"
+        return self.rep.raw
+
+
+def _done(seq: int, status: int, message: str) -> bytes:
+    return _DONE.pack(82, status, seq, 0.0) + message.encode()
 
 
 def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = None, out=None,
@@ -451,42 +730,94 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
         raise ConfigError(f"--listen {listen}: zenoh cannot listen there ({_short(exc)}); give an address of this "
                           "host, e.g. tcp/10.0.0.2:7447") from None
     hosted: dict[tuple[str, str], _Hosted] = {}
-    queryable = None
+    replies: dict[str, object] = {}  # run -> its reply publisher
+    busy: list = [None]  # (component, t, since, run) while a binary step is under way
+    done = threading.Event()
+    waker = None
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _stop_on_sigterm)
     try:
-        def answer(query):
+        def status(query):  # zenoh's thread: answers while the main thread is inside an FMU
             try:
-                msg = json.loads(query.payload.to_bytes()) if query.payload is not None else {}
-                body = _handle(msg, hosted, fmus_dir, idle_s)
-                if msg.get("op") in ("open", "close") and "error" not in body:
-                    _say(out, f"run {msg.get('run')}: {msg['op']} component {body.get('name', '?')}")
-                elif "error" in body and msg.get("op") == "open":
-                    _say(out, f"run {msg.get('run')}: {body['error']}")
-            except Exception as exc:  # noqa: BLE001 - a bad request is answered, never fatal to the worker
-                body = {"error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
-            try:
-                query.reply(query.key_expr, json.dumps(body, separators=(",", ":")))
+                b = busy[0]
+                body = ({"busy": {"name": b[0], "t": b[1], "for_s": round(time.monotonic() - b[2], 3), "run": b[3]}}
+                        if b else {"idle": True})
+                query.reply(query.key_expr, json.dumps(body))
             finally:
                 query.drop()
 
-        # zenoh's thread hands each query to the main thread, which makes every FMI call (an
-        # FMU may expect one thread); the queue's timeout keeps Ctrl-C and SIGTERM working.
-        # Answering in zenoh's thread instead measured no faster here (benchmarks/remote.py).
-        incoming: queue.SimpleQueue = queue.SimpleQueue()
-        queryable = session.declare_queryable(KEY, incoming.put)
+        def reply_to(run: str):
+            pub = replies.get(run)
+            if pub is None:
+                pub = replies[run] = session.declare_publisher(f"{KEY}/rep/{run}", **_express(zenoh))
+                deadline = time.monotonic() + CONNECT_TIMEOUT_S  # the coordinator's subscriber is known
+                while not pub.matching_status.matching and time.monotonic() < deadline:
+                    time.sleep(0.001)
+            return pub
+
+        def answer(run: str, data: bytes) -> bytes:
+            if data[:1] == b"S" and len(data) >= _STEP.size:
+                h = hosted.get((run, str(_STEP.unpack_from(data)[2])))
+                if h is None or h.fast is None:
+                    return _done(_STEP.unpack_from(data)[1], _FAILED, "no agreed layout for this component here "
+                                 "(the worker restarted?)")
+                h.seen = time.monotonic()
+                return h.fast.step(data)
+            msg: dict = {}
+            try:
+                msg = json.loads(data)
+                if not isinstance(msg, dict):
+                    raise ValueError("a request must be a JSON object")
+                body = _handle(msg, run, hosted, fmus_dir, idle_s, busy)
+                if msg.get("op") in ("open", "close") and "error" not in body:
+                    _say(out, f"run {run}: {msg['op']} component {body.get('name', '?')}")
+                elif "error" in body and msg.get("op") == "open":
+                    _say(out, f"run {run}: {body['error']}")
+            except Exception as exc:  # noqa: BLE001 - a bad request is answered, never fatal to the worker
+                body = {"error": f"{type(exc).__name__}: {exc}".splitlines()[0]}
+            body["seq"] = msg.get("seq") if isinstance(msg, dict) else None
+            msg = msg if isinstance(msg, dict) else {}
+            if msg.get("op") == "close" and not any(h.run == run for h in hosted.values()):
+                pub = replies.pop(run, None)  # the run's last component: its publisher goes after this reply
+                if pub is not None:
+                    pub.put(json.dumps(body, separators=(",", ":")).encode())
+                    pub.undeclare()
+                    return b""
+            return json.dumps(body, separators=(",", ":")).encode()
+
+        # One FIFO channel feeds the main thread, which makes every FMI call (an FMU may
+        # expect one thread); it blocks in Rust, so a thread of ours wakes it every 0.2 s
+        # with a session-local sample to let Ctrl-C, SIGTERM and stop() act.
+        incoming = session.declare_subscriber(f"{KEY}/req/*")
+        statusq = session.declare_queryable(f"{KEY}/status", status)
+        wake = session.declare_publisher(f"{KEY}/req/{_WAKE}", allowed_destination=zenoh.Locality.SESSION_LOCAL)
+
+        def wake_up():
+            while not done.wait(0.2):
+                try:
+                    wake.put(b"")
+                except Exception:  # noqa: BLE001 - the session is closing
+                    return
+        waker = threading.Thread(target=wake_up, name="rtcosim-worker-wake", daemon=True)
+        waker.start()
         print(f"rtcosim worker: listening on {locator(listen)}{' (' + config_file + ')' if config_file else ''}, "
               f"FMUs from {os.path.abspath(fmus_dir)}", file=out, flush=True)
         while stop is None or not stop():
-            try:
-                answer(incoming.get(timeout=0.2))
-            except queue.Empty:
+            sample = incoming.recv()
+            run = str(sample.key_expr).rsplit("/", 1)[-1]
+            if run == _WAKE:
                 continue
+            data = sample.payload.to_bytes()
+            if not data:
+                continue
+            body = answer(run, data)
+            if body:
+                reply_to(run).put(body)
+        del statusq
     except _Terminated:
         pass
     finally:
-        if queryable is not None:
-            queryable.undeclare()
+        done.set()
         for h in hosted.values():
             try:
                 h.slave.close()
@@ -511,11 +842,11 @@ def _stop_on_sigterm(signum, frame):
     raise _Terminated()
 
 
-def _handle(msg: dict, hosted: dict, fmus_dir: str, idle_s: float) -> dict:
+def _handle(msg: dict, run: str, hosted: dict, fmus_dir: str, idle_s: float, busy: list) -> dict:
     from orchestrator.errors import FmuCallError
     from orchestrator.fmi.slave import open_slave
 
-    op, run, key = msg.get("op"), str(msg.get("run", "")), (str(msg.get("run", "")), str(msg.get("id", "")))
+    op, key = msg.get("op"), (run, str(msg.get("id", "")))
     now = time.monotonic()
     if op == "open":
         for k in [k for k, h in hosted.items() if h.run != run and now - h.seen > idle_s]:
@@ -540,14 +871,21 @@ def _handle(msg: dict, hosted: dict, fmus_dir: str, idle_s: float) -> dict:
     h.seen = now
     s = h.slave
     try:
-        if op == "step":
+        if op == "step":  # the first step (JSON); the tick loop's gets follow as "get"
             for wire, vrs, values in msg["sets"]:
                 s.set(wire, vrs, values)
-            res = s.do_step(msg["t"], msg["h"])
-            body = {"st": res.status, "out": [s.get(wire, vrs) for wire, vrs in msg["gets"]]}
+            busy[0] = (s.name, msg["t"], time.monotonic(), run)
+            try:
+                res = s.do_step(msg["t"], msg["h"])
+            finally:
+                busy[0] = None
+            body = {"st": res.status}
             if res.status == "terminated":
                 body["last"] = res.last_time
             return body
+        if op == "layout":
+            h.fast = _FastStep(s, msg["sets"], msg["gets"], busy, run)
+            return {"in": h.fast.in_size, "out": h.fast.out_size}
         if op == "set":
             s.set(msg["wire"], msg["vrs"], msg["values"])
             return {"ok": 1}
