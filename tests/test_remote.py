@@ -410,3 +410,32 @@ def test_the_coordinator_side_listens_on_no_socket():
                           capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["[]", f'["{worker}"]'], proc.stdout
+
+
+@pytest.mark.parametrize("faulty", ["Faulty", "Faulty3"])
+def test_a_remote_fmu_whose_step_hangs_is_named_by_host_and_component(tmp_path, test_fmus, loopback_worker, faulty):
+    """Faulty mode 7: the step at t >= 0.3 never returns on the worker. The run stops within
+    the watchdog (2 s) with one message naming the host and the component and saying its
+    step did not return (not "no reply"), the CSV and the recording whole up to tick 2."""
+    for name in ("Counter", faulty):
+        shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
+    ssd = write_ssd(tmp_path, f"hang{faulty}", [component("c", "Counter.fmu"),
+                                                component("f", f"{faulty}.fmu", params={"fail_at": 0.3})], [],
+                    h=0.1, stop=5.0)
+    w = loopback_worker()
+    out, rec = tmp_path / "h.csv", tmp_path / "h.mcap"
+    t0 = time.monotonic()
+    proc = rtcosim("run", ssd, "--out", out, "--record", rec, "--watchdog", "2", "--param", "f.mode=7",
+                   "--remote", f"f={w.host}")
+    took = time.monotonic() - t0
+    w.kill()  # its main thread is inside the FMU for good: SIGTERM cannot end it
+    assert proc.returncode != 0
+    err = _errors(proc.stderr)
+    assert len(err) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert w.host in err[0] and "component 'f'" in err[0] and "did not return from its step" in err[0], err[0]
+    assert "no reply" not in err[0] and "t=0.3" in err[0], err[0]
+    rows = read_csv(out)
+    assert [round(float(r["time"]) / 0.1) for r in rows] == [0, 1, 2, 3]  # the steps from t=0, 0.1, 0.2 committed
+    info = rtcosim("rec", "info", rec)
+    assert info.returncode == 0 and "4 ticks, t=0..0.3 s" in info.stdout and "ended: failed" in info.stdout, info.stdout
+    assert took < 15, took  # start-up, the proxy's half-watchdog wait and its probe; never the 5 s of the run

@@ -189,6 +189,11 @@ def place_remote(plan, workers: list[int], hosts: dict[str, str]) -> tuple[list[
 
 
 # ---------------------------------------------------------------------------------- coordinator side
+_CALLS = {"step": "step", "open": "instantiation", "init": "initialization", "exit_init": "exit from initialization",
+          "terminate": "termination", "close": "free", "set": "set call", "get": "get call", "set_value": "set call",
+          "layout": "layout set-up"}
+
+
 def _express(zenoh, **kw):
     return dict(express=True, congestion_control=zenoh.CongestionControl.BLOCK, **kw)
 
@@ -315,9 +320,10 @@ class RemoteLink:
             pass
         busy = (state or {}).get("busy")
         if busy:
-            whose = "" if busy.get("run") == self.run_id else " of another run"
-            self.lost = (f"{self.describe()}: the step of component '{busy.get('name')}'{whose} did not return within "
-                         f"{wait:g} s (its FMU hangs on that host; the worker answers, its FMU does not)")
+            whose = "" if busy.get("run") == self.run_id else " (of another run)"
+            call = _CALLS.get(str(busy.get("op")), f"request '{busy.get('op')}'")
+            self.lost = (f"{self.describe()}: component '{busy.get('name')}'{whose} did not return from its {call} "
+                         f"within {wait:g} s (its FMU hangs on that host; the worker itself answers)")
             raise RemoteWorkerError(self.lost)
         if state is not None:
             self._lose(f"no reply within {wait:g} s, though the worker answers (it dropped the request?)")
@@ -687,7 +693,7 @@ class _FastStep:
             return _done(seq, _FAILED, f"a step request of {len(data)} bytes, the agreed layout has {len(self.req)}")
         ctypes.memmove(self.req, data, len(data))
         s, inst = self.slave, self.inst
-        self.busy[0] = (s.name, t, time.monotonic(), self.run)  # for the status queryable
+        self.busy[0] = (s.name, "step", t, time.monotonic(), self.run)  # for the status queryable
         try:
             for fn, vr, n, arr, extra, name, _keep in self.sets:
                 st = fn(inst, vr, n, arr, *extra)
@@ -731,7 +737,7 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
                           "host, e.g. tcp/10.0.0.2:7447") from None
     hosted: dict[tuple[str, str], _Hosted] = {}
     replies: dict[str, object] = {}  # run -> its reply publisher
-    busy: list = [None]  # (component, t, since, run) while a binary step is under way
+    busy: list = [None]  # (component, request, t, since, run) while the main thread is in a request
     done = threading.Event()
     waker = None
     if threading.current_thread() is threading.main_thread():
@@ -740,8 +746,8 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
         def status(query):  # zenoh's thread: answers while the main thread is inside an FMU
             try:
                 b = busy[0]
-                body = ({"busy": {"name": b[0], "t": b[1], "for_s": round(time.monotonic() - b[2], 3), "run": b[3]}}
-                        if b else {"idle": True})
+                body = ({"busy": {"name": b[0], "op": b[1], "t": b[2], "for_s": round(time.monotonic() - b[3], 3),
+                                  "run": b[4]}} if b else {"idle": True})
                 query.reply(query.key_expr, json.dumps(body))
             finally:
                 query.drop()
@@ -768,7 +774,13 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
                 msg = json.loads(data)
                 if not isinstance(msg, dict):
                     raise ValueError("a request must be a JSON object")
-                body = _handle(msg, run, hosted, fmus_dir, idle_s, busy)
+                h = hosted.get((run, str(msg.get("id", ""))))
+                busy[0] = (h.slave.name if h else str(msg.get("name", "?")), str(msg.get("op")), msg.get("t"),
+                           time.monotonic(), run)
+                try:
+                    body = _handle(msg, run, hosted, fmus_dir, idle_s, busy)
+                finally:
+                    busy[0] = None
                 if msg.get("op") in ("open", "close") and "error" not in body:
                     _say(out, f"run {run}: {msg['op']} component {body.get('name', '?')}")
                 elif "error" in body and msg.get("op") == "open":
@@ -874,11 +886,7 @@ def _handle(msg: dict, run: str, hosted: dict, fmus_dir: str, idle_s: float, bus
         if op == "step":  # the first step (JSON); the tick loop's gets follow as "get"
             for wire, vrs, values in msg["sets"]:
                 s.set(wire, vrs, values)
-            busy[0] = (s.name, msg["t"], time.monotonic(), run)
-            try:
-                res = s.do_step(msg["t"], msg["h"])
-            finally:
-                busy[0] = None
+            res = s.do_step(msg["t"], msg["h"])
             body = {"st": res.status}
             if res.status == "terminated":
                 body["last"] = res.last_time
