@@ -59,6 +59,7 @@ whole: TLS, mTLS, access control are zenoh's own configuration.
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import json
 import os
@@ -85,6 +86,7 @@ _OK, _ENDED, _FAILED = 0, 1, 2
 _TIMED_OUT, _GONE = ord("T"), ord("G")  # local marks in the proxy's reply channel (see RemoteLink)
 _WAKE = "_wake"  # the worker's own wake-up samples (signals, stop()), never from the network
 _sha_cache: dict[tuple[str, int, int], str] = {}
+_FmuCallError = None  # orchestrator.errors.FmuCallError, imported with the first _FastStep
 _ABANDONED: list = []  # sessions to lost workers, never closed (see RemoteLink.close)
 
 
@@ -658,6 +660,9 @@ class _FastStep:
         table = _wire_ctypes()
         native = slave.native()
         v3 = native.version == 3
+        global _FmuCallError
+        from orchestrator.errors import FmuCallError as _FmuCallError
+
         self.slave, self.inst, self.busy, self.run = slave, native.instance, busy, run
         args = (c_void_p, c_void_p, c_size_t, c_void_p) + ((c_size_t,) if v3 else ())
         proto = ctypes.CFUNCTYPE(c_int, *args)
@@ -674,37 +679,38 @@ class _FastStep:
                 fn = proto(fns[wire])
                 extra = (n,) if v3 else ()
                 name = ("fmi3" if v3 else "fmi2") + prefix + slave._WIRE_FN[wire]
-                out.append((fn, ctypes.addressof(vr), n, ctypes.addressof(buf) + off, extra, name, vr))
+                # the whole call bound once (functools.partial calls in C): no per-call argument Python
+                out.append((functools.partial(fn, self.inst, ctypes.addressof(vr), n, ctypes.addressof(buf) + off,
+                                              *extra), name, vr))
                 off += size
             return out, off
 
         self.in_size = sum(_layout_sizes(sets))
         self.out_size = sum(_layout_sizes(gets))
-        self.req = ctypes.create_string_buffer(_STEP.size + self.in_size)
+        self.req_len = _STEP.size + self.in_size
+        self.req = ctypes.create_string_buffer(self.req_len)
         self.rep = ctypes.create_string_buffer(_DONE.size + self.out_size)
         self.sets, _ = batches(sets, self.req, _STEP.size, native.setters, "Set")
         self.gets, _ = batches(gets, self.rep, _DONE.size, native.getters, "Get")
 
     def step(self, data: bytes) -> bytes:
-        from orchestrator.errors import FmuCallError
-
         _k, seq, _ident, t, h = _STEP.unpack_from(data)
-        if len(data) != len(self.req):
-            return _done(seq, _FAILED, f"a step request of {len(data)} bytes, the agreed layout has {len(self.req)}")
-        ctypes.memmove(self.req, data, len(data))
-        s, inst = self.slave, self.inst
+        if len(data) != self.req_len:
+            return _done(seq, _FAILED, f"a step request of {len(data)} bytes, the agreed layout has {self.req_len}")
+        ctypes.memmove(self.req, data, self.req_len)
+        s = self.slave
         self.busy[0] = (s.name, "step", t, time.monotonic(), self.run)  # for the status queryable
         try:
-            for fn, vr, n, arr, extra, name, _keep in self.sets:
-                st = fn(inst, vr, n, arr, *extra)
+            for call, name, _keep in self.sets:
+                st = call()
                 if st > 1:
                     s._check(name, st)
             res = s.do_step(t, h)
-            for fn, vr, n, arr, extra, name, _keep in self.gets:
-                st = fn(inst, vr, n, arr, *extra)
+            for call, name, _keep in self.gets:
+                st = call()
                 if st > 1:
                     s._check(name, st)
-        except (FmuCallError, ValueError) as exc:
+        except (_FmuCallError, ValueError) as exc:
             return _done(seq, _FAILED, str(exc).splitlines()[0])
         finally:
             self.busy[0] = None
@@ -762,11 +768,11 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
             return pub
 
         def answer(run: str, data: bytes) -> bytes:
-            if data[:1] == b"S" and len(data) >= _STEP.size:
-                h = hosted.get((run, str(_STEP.unpack_from(data)[2])))
+            if data[0] == 83 and len(data) >= _STEP.size:  # b"S": a binary step
+                _k, seq, ident, _t, _h = _STEP.unpack_from(data)
+                h = hosted.get((run, str(ident)))
                 if h is None or h.fast is None:
-                    return _done(_STEP.unpack_from(data)[1], _FAILED, "no agreed layout for this component here "
-                                 "(the worker restarted?)")
+                    return _done(seq, _FAILED, "no agreed layout for this component here (the worker restarted?)")
                 h.seen = time.monotonic()
                 return h.fast.step(data)
             msg: dict = {}
