@@ -439,3 +439,49 @@ def test_a_remote_fmu_whose_step_hangs_is_named_by_host_and_component(tmp_path, 
     info = rtcosim("rec", "info", rec)
     assert info.returncode == 0 and "4 ticks, t=0..0.3 s" in info.stdout and "ended: failed" in info.stdout, info.stdout
     assert took < 15, took  # start-up, the proxy's half-watchdog wait and its probe; never the 5 s of the run
+
+
+def test_a_binary_step_off_the_agreed_layout_is_refused(tmp_path, test_fmus, loopback_worker):
+    """The worker checks every binary step against the layout agreed for that component:
+    a short or long request, or one for a component without a layout, is answered with a
+    failure and never stepped; a step in the layout gives the FMU's output (Gain: y = k u)."""
+    import struct
+
+    from orchestrator.engine.remote import (
+        _DONE,
+        _FAILED,
+        _OK,
+        _STEP,
+        RemoteLink,
+        RemoteWorkerError,
+        fmu_sha256,
+    )
+
+    shutil.copy(test_fmus["Gain"], tmp_path / "Gain.fmu")
+    w = loopback_worker()
+    link = RemoteLink(w.host, ["g"], timeout=5.0)
+    try:
+        fmu = str(tmp_path / "Gain.fmu")
+        link.call({"op": "open", "id": "0", "name": "g", "fmu": "Gain.fmu", "sha256": fmu_sha256(fmu), "guid": ""},
+                  init=True)
+        link.call({"op": "init", "id": "0", "start": 0.0, "stop": None, "tolerance": None,
+                   "values": [["k", -0.5]]}, init=True)
+        link.call({"op": "exit_init", "id": "0"}, init=True)
+
+        def step(payload_values: bytes, t=0.0, ident=0):
+            seq = link.next_seq()
+            data = link.exchange(_STEP.pack(83, seq, ident, t, 0.01) + payload_values, seq)
+            return _DONE.unpack_from(data), data[_DONE.size:]
+        (_k, status, _s, _l), text = step(struct.pack("<d", 2.0))
+        assert status == _FAILED and b"no agreed layout" in text
+        with pytest.raises(RemoteWorkerError, match="wire type 99"):
+            link.call({"op": "layout", "id": "0", "sets": [[99, [1]]], "gets": []})
+        assert link.call({"op": "layout", "id": "0", "sets": [[0, [1]]], "gets": [[0, [3]]]})["in"] == 8
+        for wrong in (b"", struct.pack("<dd", 2.0, 3.0), b"\0" * 7):
+            (_k, status, _s, _l), text = step(wrong)
+            assert status == _FAILED and f"the agreed layout has {_STEP.size + 8}".encode() in text, text
+        (_k, status, _s, last), out = step(struct.pack("<d", 2.0))
+        assert status == _OK and last == 0.01 and struct.unpack("<d", out) == (-1.0,)
+        link.call({"op": "close", "id": "0"}, init=True)
+    finally:
+        link.close()

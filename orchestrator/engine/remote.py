@@ -671,8 +671,6 @@ class _FastStep:
             out, off = [], start
             for wire, vrs in spec:
                 wire = int(wire)
-                if wire not in table or wire == WIRE_STR or wire not in fns:
-                    raise ValueError(f"wire type {wire} cannot travel in a binary step")
                 n = len(vrs)
                 vr = (c_uint32 * n)(*[int(v) for v in vrs])
                 size = ctypes.sizeof(table[wire]) * n
@@ -685,6 +683,9 @@ class _FastStep:
                 off += size
             return out, off
 
+        for wire, _vrs in (*sets, *gets):
+            if int(wire) not in table or int(wire) == WIRE_STR or int(wire) not in native.setters:
+                raise ValueError(f"wire type {wire} cannot travel in a binary step")
         self.in_size = sum(_layout_sizes(sets))
         self.out_size = sum(_layout_sizes(gets))
         self.req_len = _STEP.size + self.in_size
@@ -779,7 +780,7 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
             try:
                 msg = json.loads(data)
                 if not isinstance(msg, dict):
-                    raise ValueError("a request must be a JSON object")
+                    raise TypeError("a request must be a JSON object")
                 h = hosted.get((run, str(msg.get("id", ""))))
                 busy[0] = (h.slave.name if h else str(msg.get("name", "?")), str(msg.get("op")), msg.get("t"),
                            time.monotonic(), run)
