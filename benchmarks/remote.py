@@ -10,10 +10,14 @@ the Gain stepped
                          (made and removed by this script; skipped where namespaces are not allowed)
 
 Beside them, the machine's floor for the same path, measured in this run: the round trip
-of one small zenoh query/reply between two processes over the same link; and one step
-request to the worker outside the tick loop (the floor plus the worker's own cost). Each figure is
-the median over repeated runs (each in a fresh process) of microseconds per tick. The
-headline is the loopback remote worker's extra cost per tick over the local baseline.
+of one small zenoh message between two processes over the same link, a put answered by a
+put (the path the remote worker uses; query/reply is printed too); and one binary step
+request to the worker outside the tick loop (the floor plus the worker's own cost). Each
+layout runs repeatedly, each time in a fresh process; the table shows the median of the
+runs' mean tick (wall time / ticks) and of their median tick (the tick loop's own
+histogram). The headline is the loopback remote worker's extra median tick over the
+local baseline, and its ratio to the round trip; the JSON against binary line times
+the former and the present encoding of one step in this process.
 
     python benchmarks/remote.py [--quick]
 """
@@ -57,10 +61,12 @@ def _run(fmus, ticks, workers, gain_worker, gain_host, queue) -> None:
 
     plan = build_plan(_system(fmus, gain_worker, gain_host), stop_time=ticks * H, step=H)
     res = run_plan(plan, RunOptions(workers=workers, name=f"remotebench{os.getpid()}"))
-    queue.put(res.wall_seconds / res.ticks * 1e6)
+    # the mean (wall time / ticks) and the median tick (the tick loop's histogram, ~9 % bins):
+    # on a shared machine a few stalls of milliseconds move the mean, not the median
+    queue.put((res.wall_seconds / res.ticks * 1e6, res.stats["tick"]["median"]))
 
 
-def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None) -> float:
+def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None) -> tuple[float, float]:
     ctx = mp.get_context("spawn")  # no zenoh session in this process before a fork
     out = []
     for _ in range(repeats):
@@ -68,7 +74,7 @@ def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None) ->
         p = ctx.Process(target=_run, args=(fmus, ticks, workers, gain_worker, gain_host, q))
         p.start()
         out.append(_result(p, q))
-    return statistics.median(out)
+    return statistics.median(m for m, _d in out), statistics.median(d for _m, d in out)
 
 
 def _result(p, q):
@@ -270,8 +276,8 @@ def main() -> None:
     fmus_dir = ROOT / "build" / "test-fmus"
     fmus = {k: str(v) for k, v in build_test_fmus(fmus_dir).items()}
     rows = []
-    local1 = _measure(fmus, ticks, repeats, 1)
-    rows.append(("local, 1 worker", local1, None))
+    local1, local1_med = _measure(fmus, ticks, repeats, 1)
+    rows.append(("local, 1 worker", (local1, local1_med), None))
     rows.append(("local, 2 workers (g in worker 2)", _measure(fmus, ticks, repeats, 2, gain_worker=2), None))
     loop_host = f"tcp/127.0.0.1:{_free_port()}"
     w = _Worker(loop_host, fmus_dir)
@@ -301,19 +307,21 @@ def main() -> None:
     else:
         print("(network namespaces not allowed here: no netns row)")
     print(f"{ticks} ticks x {repeats} run(s), h = 1 ms, as fast as possible; median us per tick")
-    print(f"{'layout':36s} {'us/tick':>9s} {'extra vs local':>15s} {'zenoh RTT floor':>16s} {'extra/floor':>12s}")
-    for name, us, floor in rows:
-        extra = us - local1
+    print(f"{'layout':36s} {'mean us/tick':>12s} {'median tick':>12s} {'extra (median)':>15s} "
+          f"{'zenoh RTT floor':>16s} {'extra/floor':>12s}")
+    for name, (us, med), floor in rows:
+        extra = med - local1_med
         fl = f"{floor:16.1f}" if floor else f"{'':16s}"
         ratio = f"{extra / floor:12.2f}" if floor else f"{'':12s}"
-        print(f"{name:36s} {us:9.1f} {extra:15.1f} {fl} {ratio}")
+        print(f"{name:36s} {us:12.1f} {med:12.1f} {extra:15.1f} {fl} {ratio}")
     print(f"one step request to the worker outside the tick loop: {bare:.1f} us over loopback "
           f"(floor {loop_floor:.1f})" + (f", {ns_bare:.1f} us over the veth link" if ns is not None else ""))
     print(f"zenoh round trip by query/reply instead of put/subscribe: {query_floor:.1f} us over loopback")
     js, binary = _codec_costs()
     print(f"encoding and decoding one step's request and reply: JSON {js:.1f} us, binary {binary:.1f} us")
-    print(json.dumps({n: round(u, 2) for n, u, _f in rows}))
-    print(f"headline: remote worker cost per tick = {loop - local1:.0f} us")
+    print(json.dumps({n: [round(u, 2), round(d, 2)] for n, (u, d), _f in rows}))
+    print(f"headline: remote worker cost per tick = {loop[1] - local1_med:.0f} us (median tick over loopback, "
+          f"{(loop[1] - local1_med) / loop_floor:.2f}x the put/subscribe round trip; mean {loop[0] - local1:.0f} us)")
 
 
 if __name__ == "__main__":
