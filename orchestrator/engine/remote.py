@@ -549,10 +549,10 @@ class RemoteSlave:
                 ctypes.memmove(self._req_addr + off, val_addr, size)
                 return 0
             ct = _wire_ctypes()[wire]
-            vrs = list((c_uint32 * n).from_address(vr_addr))
+            vrs = list((c_uint32 * n).from_address(vr_addr)) if n else []
             self._sets_seen.append((wire, n, vr_addr, vrs))
             self._json_sets.append([wire, vrs, [bool(v) if wire == WIRE_BOOL else v
-                                                for v in (ct * n).from_address(val_addr)]])
+                                                for v in ((ct * n).from_address(val_addr) if n else ())]])
             return 0
         except BaseException as exc:  # noqa: BLE001
             return self._fail(exc, self.time or 0.0)
@@ -567,8 +567,10 @@ class RemoteSlave:
                 self._get_i = i + 1
                 ctypes.memmove(out_addr, self._rep_addr + off, size)
                 return 0
-            vrs = list((c_uint32 * n).from_address(vr_addr))
+            vrs = list((c_uint32 * n).from_address(vr_addr)) if n else []
             self._gets_seen.append((wire, n, vr_addr, vrs))
+            if not n:
+                return 0
             values = self._call({"op": "get", "wire": wire, "vrs": vrs})["values"]
             out = (_wire_ctypes()[wire] * n).from_address(out_addr)
             for i, v in enumerate(values):
@@ -785,7 +787,7 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
                 busy[0] = (h.slave.name if h else str(msg.get("name", "?")), str(msg.get("op")), msg.get("t"),
                            time.monotonic(), run)
                 try:
-                    body = _handle(msg, run, hosted, fmus_dir, idle_s, busy)
+                    body = _handle(msg, run, hosted, fmus_dir, idle_s, busy=busy, replies=replies)
                 finally:
                     busy[0] = None
                 if msg.get("op") in ("open", "close") and "error" not in body:
@@ -861,7 +863,9 @@ def _stop_on_sigterm(signum, frame):
     raise _Terminated()
 
 
-def _handle(msg: dict, run: str, hosted: dict, fmus_dir: str, idle_s: float, busy: list) -> dict:
+def _handle(msg: dict, run: str, hosted: dict, fmus_dir: str, idle_s: float, *, busy: list, replies: dict) -> dict:
+    """One JSON request of ``run``; ``busy`` is the worker's slot for the status queryable,
+    ``replies`` its reply publishers by run (an idle run's goes with its instances)."""
     from orchestrator.errors import FmuCallError
     from orchestrator.fmi.slave import open_slave
 
@@ -870,6 +874,10 @@ def _handle(msg: dict, run: str, hosted: dict, fmus_dir: str, idle_s: float, bus
     if op == "open":
         for k in [k for k, h in hosted.items() if h.run != run and now - h.seen > idle_s]:
             hosted.pop(k).slave.close()
+            if not any(h.run == k[0] for h in hosted.values()):
+                pub = replies.pop(k[0], None)  # that run's reply publisher goes with its last instance
+                if pub is not None:
+                    pub.undeclare()
         fmu = os.path.basename(str(msg["fmu"]))
         path = os.path.join(fmus_dir, fmu)
         if not os.path.isfile(path):
