@@ -62,14 +62,15 @@ def loop_system(tmp_path, test_fmus):
 class Worker:
     """`rtcosim worker` in a child process (optionally inside a network namespace)."""
 
-    def __init__(self, listen: str, fmus: Path, *, netns: str | None = None, config: Path | None = None):
+    def __init__(self, listen: str, fmus: Path, *, netns: str | None = None, config: Path | None = None,
+                 env: dict | None = None):
         cmd = [sys.executable, "-m", "io_clients.cli", "worker", "--listen", listen, "--fmus", str(fmus)]
         if config:
             cmd += ["--zenoh-config", str(config)]
         if netns:
             cmd = ["ip", "netns", "exec", netns] + cmd
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     start_new_session=True)
+                                     start_new_session=True, env={**os.environ, **(env or {})})
         line = self.proc.stdout.readline()
         assert "listening on" in line, (line, self.proc.stderr.read() if self.proc.poll() is not None else "")
 
@@ -485,3 +486,22 @@ def test_a_binary_step_off_the_agreed_layout_is_refused(tmp_path, test_fmus, loo
         link.call({"op": "close", "id": "0"}, init=True)
     finally:
         link.close()
+
+
+def test_a_remote_fmu_hanging_in_initialization_is_named_by_host_and_component(tmp_path, test_fmus):
+    """FAULTY_LIFECYCLE on the worker: fmi2ExitInitializationMode never returns there. The
+    proxy answers within half the watchdog, before the supervisor's own watch of that call,
+    and names the host, the component and the call."""
+    for name in ("Counter", "Faulty"):
+        shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
+    ssd = write_ssd(tmp_path, "hanginit", [component("c", "Counter.fmu"), component("f", "Faulty.fmu")], [],
+                    h=0.1, stop=1.0)
+    host = f"tcp/127.0.0.1:{_free_port()}"
+    w = Worker(host, tmp_path, env={"FAULTY_LIFECYCLE": "ExitInitializationMode:hang"})
+    try:
+        proc = rtcosim("run", ssd, "--out", tmp_path / "o.csv", "--watchdog", "2", "--remote", f"f={host}")
+    finally:
+        w.kill()
+    err = _errors(proc.stderr)
+    assert proc.returncode != 0 and len(err) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert host in err[0] and "component 'f'" in err[0] and "exit from initialization" in err[0], err[0]

@@ -335,8 +335,10 @@ class RemoteLink:
         """One JSON request (initialization and control) and its JSON reply."""
         seq = self.next_seq()
         msg["seq"] = seq
+        # initialization waits no longer than a step: the supervisor watches those calls with
+        # the same watchdog, and the proxy must answer first to name the host
         data = self.exchange(json.dumps(msg, separators=(",", ":")).encode(), seq,
-                             wait=CONNECT_TIMEOUT_S if init else self.timeout)
+                             wait=min(CONNECT_TIMEOUT_S, self.timeout) if init else self.timeout)
         body = json.loads(data) if data[:1] == b"{" else {"error": "a binary reply to a JSON request"}
         if "error" in body:
             raise RemoteWorkerError(f"{self.describe()}: {body['error']}")
