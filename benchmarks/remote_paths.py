@@ -21,12 +21,10 @@ is the path the remote worker uses against query/reply, as a ratio.
 from __future__ import annotations
 
 import argparse
-import os
 import socket
 import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -280,7 +280,11 @@ class RemoteLink:
         if self._gone:
             self._lose("no reply (the worker is gone)")
         self._waiting = (seq, time.monotonic() + wait)
-        self._req.put(payload)
+        try:
+            self._req.put(payload)
+        except Exception:  # noqa: BLE001 - zenoh's ZError: the session or its link is closed
+            self._waiting = None
+            self._lose("the request could not be sent (the zenoh session is closed)")
         while True:
             try:
                 data = self._rep.recv().payload.to_bytes()
@@ -835,7 +839,10 @@ def serve_worker(listen: str, *, fmus_dir: str = ".", config_file: str | None = 
                 continue
             body = answer(run, data)
             if body:
-                reply_to(run).put(body)
+                try:
+                    reply_to(run).put(body)
+                except Exception as exc:  # noqa: BLE001 - that coordinator is gone; the worker serves on
+                    _say(out, f"run {run}: reply not sent ({_short(exc)})")
         del statusq
     except _Terminated:
         pass
