@@ -6,6 +6,8 @@ the Gain stepped
   * local, 1 worker:     both FMUs in the coordinating worker (the baseline)
   * local, 2 workers:    the Gain in a second local worker process (shared-memory hand-off)
   * remote, loopback:    the Gain on `rtcosim worker` at tcp/127.0.0.1 (a proxy worker + zenoh)
+  * remote, both:        the Gain and the Integrator on that worker (a proxy worker each: they
+                         step in parallel, one round trip a tick)
   * remote, netns:       the Gain on `rtcosim worker` in a network namespace over a veth pair
                          (made and removed by this script; skipped where namespaces are not allowed)
 
@@ -44,10 +46,10 @@ from tests.fmus.build import build_test_fmus  # noqa: E402 - after the path set-
 H = 1e-3
 
 
-def _system(fmus: dict, gain_worker=None, gain_host=None):
+def _system(fmus: dict, gain_worker=None, gain_host=None, int_host=None):
     from orchestrator.ssp.model import Component, Connection, ParameterValue, SystemStructure
 
-    comps = (Component("i", str(fmus["Integrator"]), parameters=(ParameterValue("x0", "Real", 1.0),)),
+    comps = (Component("i", str(fmus["Integrator"]), parameters=(ParameterValue("x0", "Real", 1.0),), host=int_host),
              Component("g", str(fmus["Gain"]), parameters=(ParameterValue("k", "Real", -0.5),), worker=gain_worker,
                        host=gain_host))
     cons = (Connection("i", "x", "g", "u"), Connection("g", "y", "i", "u"))
@@ -55,23 +57,23 @@ def _system(fmus: dict, gain_worker=None, gain_host=None):
                            connections=cons, base_step=H, start_time=0.0, stop_time=1e9)
 
 
-def _run(fmus, ticks, workers, gain_worker, gain_host, queue) -> None:
+def _run(fmus, ticks, workers, gain_worker, gain_host, int_host, queue) -> None:
     from orchestrator.plan import build_plan
     from orchestrator.run import RunOptions, run_plan
 
-    plan = build_plan(_system(fmus, gain_worker, gain_host), stop_time=ticks * H, step=H)
+    plan = build_plan(_system(fmus, gain_worker, gain_host, int_host), stop_time=ticks * H, step=H)
     res = run_plan(plan, RunOptions(workers=workers, name=f"remotebench{os.getpid()}"))
     # the mean (wall time / ticks) and the median tick (the tick loop's histogram, ~9 % bins):
     # on a shared machine a few stalls of milliseconds move the mean, not the median
     queue.put((res.wall_seconds / res.ticks * 1e6, res.stats["tick"]["median"]))
 
 
-def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None) -> tuple[float, float]:
+def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None, int_host=None) -> tuple[float, float]:
     ctx = mp.get_context("spawn")  # no zenoh session in this process before a fork
     out = []
     for _ in range(repeats):
         q = ctx.Queue()
-        p = ctx.Process(target=_run, args=(fmus, ticks, workers, gain_worker, gain_host, q))
+        p = ctx.Process(target=_run, args=(fmus, ticks, workers, gain_worker, gain_host, int_host, q))
         p.start()
         out.append(_result(p, q))
     return statistics.median(m for m, _d in out), statistics.median(d for _m, d in out)
@@ -283,6 +285,7 @@ def main() -> None:
     w = _Worker(loop_host, fmus_dir)
     try:
         loop = _measure(fmus, ticks, repeats, 1, gain_host=loop_host)
+        both = _measure(fmus, ticks, repeats, 1, gain_host=loop_host, int_host=loop_host)
         bare = _bare(loop_host, fmus["Gain"], echoes)
     finally:
         w.stop()
@@ -290,6 +293,7 @@ def main() -> None:
     loop_floor = _floor(floor_host, echoes)
     query_floor = _floor(f"tcp/127.0.0.1:{_free_port()}", echoes, kind="query")
     rows.append(("remote, loopback", loop, loop_floor))
+    rows.append(("remote, loopback, i and g both", both, loop_floor))
     ns = _netns()
     if ns is not None:
         name, addr, cleanup = ns

@@ -382,9 +382,9 @@ def test_host_spellings_and_the_placement_of_remote_components():
     assert locator("fe80::1") == "tcp/[fe80::1]:7447" and locator("[fe80::1]:9") == "tcp/[fe80::1]:9"
     plan = SimpleNamespace(components=[SimpleNamespace(name=n) for n in "abcde"])
     # balanced onto local workers 0, 1, 2; b and d go to host x, e to host y: a stays in 0, c in 1,
-    # worker 2 (it had only b and d) is gone, then one proxy worker per host, in order of appearance
+    # worker 2 (it had only b and d) is gone, then one proxy worker per remote component, in order
     workers, proxies = place_remote(plan, [0, 2, 1, 2, 0], {"b": "tcp/x:1", "d": "tcp/x:1", "e": "tcp/y:1"})
-    assert workers == [0, 2, 1, 2, 3] and proxies == {2: "tcp/x:1", 3: "tcp/y:1"}
+    assert workers == [0, 2, 1, 3, 4] and proxies == {2: "tcp/x:1", 3: "tcp/x:1", 4: "tcp/y:1"}
     assert place_remote(plan, [0, 0, 0, 0, 0], {}) == ([0, 0, 0, 0, 0], {})
 
 

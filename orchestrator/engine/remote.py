@@ -11,7 +11,7 @@ Roles:
       in the order the requests arrive; a queryable, ``rtcosim/worker/status``, answered
       in zenoh's own thread, says which step is under way (so a hung FMU is named).
   proxy (``RemoteSlave``, on the coordinator's machine): stands in for the FMU in a local
-      worker process of its own (one per remote host, see workers.py). It offers the Slave
+      worker process of its own (one per remote component, see place_remote). It offers the Slave
       interface for initialization and, for the compiled tick loop, FMI-shaped C callbacks
       (ctypes): the set calls copy the inputs into one request buffer, doStep sends it and
       waits for the reply, whose bytes the get calls copy out. So commits, transfers,
@@ -177,17 +177,17 @@ def remote_hosts(plan, remote=()) -> dict[str, str]:
 def place_remote(plan, workers: list[int], hosts: dict[str, str]) -> tuple[list[int], dict[int, str]]:
     """Worker index of every component once the remote ones are taken out: the local
     workers keep their order without gaps (worker 0 coordinates, even with no FMU of its
-    own), then one proxy worker per remote host, in the order hosts first appear.
-    Returns (workers, {proxy worker index: host})."""
+    own), then one proxy worker per remote component, in the plan's order: the
+    components of one host then step in parallel, so a tick costs one round trip to that
+    host, not one per component. Returns (workers, {proxy worker index: host})."""
     if not hosts:
         return workers, {}
     names = [c.name for c in plan.components]
     local = sorted({w for n, w in zip(names, workers) if n not in hosts} | {0})
     renumber = {w: i for i, w in enumerate(local)}
-    order = list(dict.fromkeys(hosts[n] for n in names if n in hosts))
-    proxy_of = {h: len(local) + j for j, h in enumerate(order)}
-    out = [proxy_of[hosts[n]] if n in hosts else renumber[w] for n, w in zip(names, workers)]
-    return out, {w: h for h, w in proxy_of.items()}
+    proxy_of = {n: len(local) + j for j, n in enumerate(n for n in names if n in hosts)}
+    out = [proxy_of[n] if n in hosts else renumber[w] for n, w in zip(names, workers)]
+    return out, {w: hosts[n] for n, w in proxy_of.items()}
 
 
 # ---------------------------------------------------------------------------------- coordinator side

@@ -315,7 +315,9 @@ def _worker_main(me: int, plan, options, db, block: _SharedBlock, workers, barri
         if proxies and me in proxies:  # this worker stands in for a remote host (engine/remote.py)
             from orchestrator.engine.remote import RemoteFactory
 
-            factory = RemoteFactory(plan, proxies[me], [plan.components[i].name for i in sorted(local)],
+            # messages name every component on that host (each has a proxy worker of its own)
+            on_host = [plan.components[i].name for i, w in enumerate(workers) if proxies.get(w) == proxies[me]]
+            factory = RemoteFactory(plan, proxies[me], on_host,
                                     timeout=options.watchdog / 2, config_file=options.remote_zenoh_config).open
         engine = Engine(plan, f64=db.work_f64, i64=db.work_i64, forced_f64=db.forced_f64, forced_i64=db.forced_i64,
                         stats=db.stats_rows, on_event=log, local=local, group=group, profiles=options.profiles,
@@ -428,7 +430,7 @@ def _distribute(plan, options, db, observers, started, n_workers, mp):
     workers, proxies = place_remote(plan, workers, hosts)
     n_workers = max(workers) + 1 if workers else 1
     if n_workers > MAX_WORKERS:
-        raise ConfigError(f"{plan.system.file}: {n_workers} worker processes (with one per remote host); at most "
+        raise ConfigError(f"{plan.system.file}: {n_workers} worker processes (with one per remote component); at most "
                           f"{MAX_WORKERS}")
     cpus = list(options.cpus) if options.cpus else sorted(os.sched_getaffinity(0))
     if options.spin_us is None:
