@@ -574,7 +574,8 @@ class RemoteSlave:
                 ctypes.memmove(out_addr, self._rep_addr + off, size)
                 return 0
             vrs = list((c_uint32 * n).from_address(vr_addr)) if n else []
-            self._gets_seen.append((wire, n, vr_addr, vrs))
+            if self._stepped:  # the gets after the first step are the tick's; any before are not
+                self._gets_seen.append((wire, n, vr_addr, vrs))
             if not n:
                 return 0
             values = self._call({"op": "get", "wire": wire, "vrs": vrs})["values"]
