@@ -6,14 +6,20 @@ the Gain stepped
   * local, 1 worker:     both FMUs in the coordinating worker (the baseline)
   * local, 2 workers:    the Gain in a second local worker process (shared-memory hand-off)
   * remote, loopback:    the Gain on `rtcosim worker` at tcp/127.0.0.1 (a proxy worker + zenoh)
+  * remote, both:        the Gain and the Integrator on that worker (a proxy worker each: they
+                         step in parallel, one round trip a tick)
   * remote, netns:       the Gain on `rtcosim worker` in a network namespace over a veth pair
                          (made and removed by this script; skipped where namespaces are not allowed)
 
 Beside them, the machine's floor for the same path, measured in this run: the round trip
-of one small zenoh query/reply between two processes over the same link; and one step
-request to the worker outside the tick loop (the floor plus the worker's own cost). Each figure is
-the median over repeated runs (each in a fresh process) of microseconds per tick. The
-headline is the loopback remote worker's extra cost per tick over the local baseline.
+of one small zenoh message between two processes over the same link, a put answered by a
+put (the path the remote worker uses; query/reply is printed too); and one binary step
+request to the worker outside the tick loop (the floor plus the worker's own cost). Each
+layout runs repeatedly, each time in a fresh process; the table shows the median of the
+runs' mean tick (wall time / ticks) and of their median tick (the tick loop's own
+histogram). The headline is the loopback remote worker's extra median tick over the
+local baseline, and its ratio to the round trip; the JSON against binary line times
+the former and the present encoding of one step in this process.
 
     python benchmarks/remote.py [--quick]
 """
@@ -40,10 +46,10 @@ from tests.fmus.build import build_test_fmus  # noqa: E402 - after the path set-
 H = 1e-3
 
 
-def _system(fmus: dict, gain_worker=None, gain_host=None):
+def _system(fmus: dict, gain_worker=None, gain_host=None, int_host=None):
     from orchestrator.ssp.model import Component, Connection, ParameterValue, SystemStructure
 
-    comps = (Component("i", str(fmus["Integrator"]), parameters=(ParameterValue("x0", "Real", 1.0),)),
+    comps = (Component("i", str(fmus["Integrator"]), parameters=(ParameterValue("x0", "Real", 1.0),), host=int_host),
              Component("g", str(fmus["Gain"]), parameters=(ParameterValue("k", "Real", -0.5),), worker=gain_worker,
                        host=gain_host))
     cons = (Connection("i", "x", "g", "u"), Connection("g", "y", "i", "u"))
@@ -51,24 +57,26 @@ def _system(fmus: dict, gain_worker=None, gain_host=None):
                            connections=cons, base_step=H, start_time=0.0, stop_time=1e9)
 
 
-def _run(fmus, ticks, workers, gain_worker, gain_host, queue) -> None:
+def _run(fmus, ticks, workers, gain_worker, gain_host, int_host, queue) -> None:
     from orchestrator.plan import build_plan
     from orchestrator.run import RunOptions, run_plan
 
-    plan = build_plan(_system(fmus, gain_worker, gain_host), stop_time=ticks * H, step=H)
+    plan = build_plan(_system(fmus, gain_worker, gain_host, int_host), stop_time=ticks * H, step=H)
     res = run_plan(plan, RunOptions(workers=workers, name=f"remotebench{os.getpid()}"))
-    queue.put(res.wall_seconds / res.ticks * 1e6)
+    # the mean (wall time / ticks) and the median tick (the tick loop's histogram, ~9 % bins):
+    # on a shared machine a few stalls of milliseconds move the mean, not the median
+    queue.put((res.wall_seconds / res.ticks * 1e6, res.stats["tick"]["median"]))
 
 
-def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None) -> float:
+def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None, int_host=None) -> tuple[float, float]:
     ctx = mp.get_context("spawn")  # no zenoh session in this process before a fork
     out = []
     for _ in range(repeats):
         q = ctx.Queue()
-        p = ctx.Process(target=_run, args=(fmus, ticks, workers, gain_worker, gain_host, q))
+        p = ctx.Process(target=_run, args=(fmus, ticks, workers, gain_worker, gain_host, int_host, q))
         p.start()
         out.append(_result(p, q))
-    return statistics.median(out)
+    return statistics.median(m for m, _d in out), statistics.median(d for _m, d in out)
 
 
 def _result(p, q):
@@ -85,40 +93,60 @@ def _result(p, q):
                 raise SystemExit(f"benchmark child failed (exit code {p.exitcode})")
 
 
-def _echo_floor(host: str, n: int, queue) -> None:
-    """Median round trip (us) of a small query to the echo queryable at ``host``."""
+def _echo_floor(host: str, n: int, kind: str, queue) -> None:
+    """Median round trip (us) of a small message to the echo server at ``host``: ``pubsub``
+    (a put answered by a put, the path the remote worker uses) or ``query`` (query/reply)."""
     import zenoh
 
-    from orchestrator.engine.remote import session_config
+    from orchestrator.engine.remote import _express, session_config
 
     s = zenoh.open(session_config(connect=[host]))
-    q = s.declare_querier("rtcosim/bench/echo", timeout=2.0)
-    while not q.matching_status.matching:
-        time.sleep(0.001)
+    payload = bytes(44)  # the size of a one-input step request
     lat = []
-    for _ in range(n):
-        t = time.perf_counter_ns()
-        r = q.get(payload=b'{"op":"step","t":0.001,"sets":[[0,[1],[0.5]]]}').recv()
-        lat.append(time.perf_counter_ns() - t)
-        assert r.ok is not None
-    s.close()
+    if kind == "query":
+        q = s.declare_querier("rtcosim/bench/echo", timeout=2.0)
+        while not q.matching_status.matching:
+            time.sleep(0.001)
+        for _ in range(n):
+            t = time.perf_counter_ns()
+            r = q.get(payload=payload).recv()
+            lat.append(time.perf_counter_ns() - t)
+            assert r.ok is not None
+    else:
+        sub = s.declare_subscriber("rtcosim/bench/pong")
+        pub = s.declare_publisher("rtcosim/bench/ping", **_express(zenoh))
+        while not pub.matching_status.matching:
+            time.sleep(0.001)
+        time.sleep(0.2)  # the server's publisher learns of our subscriber
+        for _ in range(n):
+            t = time.perf_counter_ns()
+            pub.put(payload)
+            sub.recv()
+            lat.append(time.perf_counter_ns() - t)
     queue.put(statistics.median(lat) / 1e3)
+    queue.close()
+    queue.join_thread()
+    os._exit(0)  # no session close: it may wait for the peer
 
 
 def _bare_requests(host: str, fmu: str, n: int, queue) -> None:
-    """Median time (us) of one step request to the worker at ``host`` outside the tick loop:
-    the floor plus the worker's own cost (hand-off to its main thread, JSON, FMI calls)."""
-    from orchestrator.engine.remote import RemoteLink, fmu_sha256
+    """Median time (us) of one binary step request to the worker at ``host`` outside the
+    tick loop: the floor plus the worker's own cost (its main thread, the FMI calls)."""
+    import struct
+
+    from orchestrator.engine.remote import _STEP, RemoteLink, fmu_sha256
 
     link = RemoteLink(host, ["g"], timeout=5.0)
     link.call({"op": "open", "id": "0", "name": "g", "fmu": os.path.basename(fmu), "sha256": fmu_sha256(fmu),
                "guid": ""}, init=True)
     link.call({"op": "init", "id": "0", "start": 0.0, "stop": None, "tolerance": None, "values": []}, init=True)
     link.call({"op": "exit_init", "id": "0"}, init=True)
+    link.call({"op": "layout", "id": "0", "sets": [[0, [1]]], "gets": [[0, [3]]]}, init=True)
     lat = []
     for k in range(n):
         t = time.perf_counter_ns()
-        link.call({"op": "step", "id": "0", "t": k * H, "h": H, "sets": [[0, [1], [0.5]]], "gets": [[0, [3]]]})
+        seq = link.next_seq()
+        link.exchange(_STEP.pack(83, seq, 0, k * H, H) + struct.pack("<d", 0.5), seq)
         lat.append(time.perf_counter_ns() - t)
     link.call({"op": "close", "id": "0"}, init=True)
     link.close()
@@ -136,36 +164,34 @@ def _bare(host: str, fmu: str, n: int) -> float:
 ECHO_SERVER = """
 import sys, time, zenoh
 sys.path.insert(0, {root!r})
-from orchestrator.engine.remote import session_config
+from orchestrator.engine.remote import _express, session_config
 s = zenoh.open(session_config(listen=[{host!r}]))
 def on(q):
     q.reply(q.key_expr, q.payload.to_bytes()); q.drop()
 qq = s.declare_queryable("rtcosim/bench/echo", on)
+pub = s.declare_publisher("rtcosim/bench/pong", **_express(zenoh))
+sub = s.declare_subscriber("rtcosim/bench/ping")
 print("ready", flush=True)
-sys.stdin.read()
-import os; os._exit(0)  # no session close: it may wait for the peer that just left
+while True:  # as the worker: its main thread waits in zenoh's channel and answers
+    pub.put(sub.recv().payload.to_bytes())
 """
 
 
-def _floor(host: str, n: int, netns: str | None = None) -> float:
+def _floor(host: str, n: int, netns: str | None = None, kind: str = "pubsub") -> float:
     cmd = [sys.executable, "-c", ECHO_SERVER.format(root=str(ROOT), host=host)]
     if netns:
         cmd = ["ip", "netns", "exec", netns] + cmd
-    server = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    server = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, text=True)
     try:
         assert server.stdout.readline().strip() == "ready"
         ctx = mp.get_context("spawn")
         q = ctx.Queue()
-        p = ctx.Process(target=_echo_floor, args=(host, n, q))
+        p = ctx.Process(target=_echo_floor, args=(host, n, kind, q))
         p.start()
         return _result(p, q)
     finally:
-        server.stdin.close()
-        try:
-            server.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            server.kill()
-            server.wait()
+        server.kill()
+        server.wait()
 
 
 class _Worker:
@@ -216,6 +242,34 @@ def _netns():
     return ns, f"{net}.2", cleanup
 
 
+def _codec_costs(n: int = 20000) -> tuple[float, float]:
+    """Per step (us), in this process: the former JSON request and reply (encode and decode
+    both ways, one input and one output) against the binary header and values."""
+    import struct
+
+    from orchestrator.engine.remote import _DONE, _STEP
+
+    def per(fn):
+        t = time.perf_counter_ns()
+        for k in range(n):
+            fn(k)
+        return (time.perf_counter_ns() - t) / n / 1e3
+
+    def as_json(k):
+        req = json.dumps({"op": "step", "id": "0", "t": k * H, "h": H, "sets": [[0, [1], [0.5 + k]]],
+                          "gets": [[0, [3]]], "run": "abcdef012345"}, separators=(",", ":"))
+        m = json.loads(req)
+        rep = json.dumps({"st": "ok", "out": [[-0.25 * m["sets"][0][2][0]]]}, separators=(",", ":"))
+        return json.loads(rep)["out"][0][0]
+
+    def as_binary(k):
+        req = _STEP.pack(83, k, 0, k * H, H) + struct.pack("<d", 0.5 + k)
+        _STEP.unpack_from(req)
+        rep = _DONE.pack(82, 0, k, k * H + H) + struct.pack("<d", -0.25)
+        return _DONE.unpack_from(rep)[2]
+    return per(as_json), per(as_binary)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer ticks and repeats (finishes within 60 s)")
@@ -224,19 +278,22 @@ def main() -> None:
     fmus_dir = ROOT / "build" / "test-fmus"
     fmus = {k: str(v) for k, v in build_test_fmus(fmus_dir).items()}
     rows = []
-    local1 = _measure(fmus, ticks, repeats, 1)
-    rows.append(("local, 1 worker", local1, None))
+    local1, local1_med = _measure(fmus, ticks, repeats, 1)
+    rows.append(("local, 1 worker", (local1, local1_med), None))
     rows.append(("local, 2 workers (g in worker 2)", _measure(fmus, ticks, repeats, 2, gain_worker=2), None))
     loop_host = f"tcp/127.0.0.1:{_free_port()}"
     w = _Worker(loop_host, fmus_dir)
     try:
         loop = _measure(fmus, ticks, repeats, 1, gain_host=loop_host)
+        both = _measure(fmus, ticks, repeats, 1, gain_host=loop_host, int_host=loop_host)
         bare = _bare(loop_host, fmus["Gain"], echoes)
     finally:
         w.stop()
     floor_host = f"tcp/127.0.0.1:{_free_port()}"
     loop_floor = _floor(floor_host, echoes)
+    query_floor = _floor(f"tcp/127.0.0.1:{_free_port()}", echoes, kind="query")
     rows.append(("remote, loopback", loop, loop_floor))
+    rows.append(("remote, loopback, i and g both", both, loop_floor))
     ns = _netns()
     if ns is not None:
         name, addr, cleanup = ns
@@ -254,16 +311,21 @@ def main() -> None:
     else:
         print("(network namespaces not allowed here: no netns row)")
     print(f"{ticks} ticks x {repeats} run(s), h = 1 ms, as fast as possible; median us per tick")
-    print(f"{'layout':36s} {'us/tick':>9s} {'extra vs local':>15s} {'zenoh RTT floor':>16s} {'extra/floor':>12s}")
-    for name, us, floor in rows:
-        extra = us - local1
+    print(f"{'layout':36s} {'mean us/tick':>12s} {'median tick':>12s} {'extra (median)':>15s} "
+          f"{'zenoh RTT floor':>16s} {'extra/floor':>12s}")
+    for name, (us, med), floor in rows:
+        extra = med - local1_med
         fl = f"{floor:16.1f}" if floor else f"{'':16s}"
         ratio = f"{extra / floor:12.2f}" if floor else f"{'':12s}"
-        print(f"{name:36s} {us:9.1f} {extra:15.1f} {fl} {ratio}")
+        print(f"{name:36s} {us:12.1f} {med:12.1f} {extra:15.1f} {fl} {ratio}")
     print(f"one step request to the worker outside the tick loop: {bare:.1f} us over loopback "
           f"(floor {loop_floor:.1f})" + (f", {ns_bare:.1f} us over the veth link" if ns is not None else ""))
-    print(json.dumps({n: round(u, 2) for n, u, _f in rows}))
-    print(f"headline: remote worker cost per tick = {loop - local1:.0f} us")
+    print(f"zenoh round trip by query/reply instead of put/subscribe: {query_floor:.1f} us over loopback")
+    js, binary = _codec_costs()
+    print(f"encoding and decoding one step's request and reply: JSON {js:.1f} us, binary {binary:.1f} us")
+    print(json.dumps({n: [round(u, 2), round(d, 2)] for n, (u, d), _f in rows}))
+    print(f"headline: remote worker cost per tick = {loop[1] - local1_med:.0f} us (median tick over loopback, "
+          f"{(loop[1] - local1_med) / loop_floor:.2f}x the put/subscribe round trip; mean {loop[0] - local1:.0f} us)")
 
 
 if __name__ == "__main__":

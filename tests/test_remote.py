@@ -62,14 +62,15 @@ def loop_system(tmp_path, test_fmus):
 class Worker:
     """`rtcosim worker` in a child process (optionally inside a network namespace)."""
 
-    def __init__(self, listen: str, fmus: Path, *, netns: str | None = None, config: Path | None = None):
+    def __init__(self, listen: str, fmus: Path, *, netns: str | None = None, config: Path | None = None,
+                 env: dict | None = None):
         cmd = [sys.executable, "-m", "io_clients.cli", "worker", "--listen", listen, "--fmus", str(fmus)]
         if config:
             cmd += ["--zenoh-config", str(config)]
         if netns:
             cmd = ["ip", "netns", "exec", netns] + cmd
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     start_new_session=True)
+                                     start_new_session=True, env={**os.environ, **(env or {})})
         line = self.proc.stdout.readline()
         assert "listening on" in line, (line, self.proc.stderr.read() if self.proc.poll() is not None else "")
 
@@ -381,9 +382,9 @@ def test_host_spellings_and_the_placement_of_remote_components():
     assert locator("fe80::1") == "tcp/[fe80::1]:7447" and locator("[fe80::1]:9") == "tcp/[fe80::1]:9"
     plan = SimpleNamespace(components=[SimpleNamespace(name=n) for n in "abcde"])
     # balanced onto local workers 0, 1, 2; b and d go to host x, e to host y: a stays in 0, c in 1,
-    # worker 2 (it had only b and d) is gone, then one proxy worker per host, in order of appearance
+    # worker 2 (it had only b and d) is gone, then one proxy worker per remote component, in order
     workers, proxies = place_remote(plan, [0, 2, 1, 2, 0], {"b": "tcp/x:1", "d": "tcp/x:1", "e": "tcp/y:1"})
-    assert workers == [0, 2, 1, 2, 3] and proxies == {2: "tcp/x:1", 3: "tcp/y:1"}
+    assert workers == [0, 2, 1, 3, 4] and proxies == {2: "tcp/x:1", 3: "tcp/x:1", 4: "tcp/y:1"}
     assert place_remote(plan, [0, 0, 0, 0, 0], {}) == ([0, 0, 0, 0, 0], {})
 
 
@@ -410,3 +411,97 @@ def test_the_coordinator_side_listens_on_no_socket():
                           capture_output=True, text=True, timeout=60, check=False)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["[]", f'["{worker}"]'], proc.stdout
+
+
+@pytest.mark.parametrize("faulty", ["Faulty", "Faulty3"])
+def test_a_remote_fmu_whose_step_hangs_is_named_by_host_and_component(tmp_path, test_fmus, loopback_worker, faulty):
+    """Faulty mode 7: the step at t >= 0.3 never returns on the worker. The run stops within
+    the watchdog (2 s) with one message naming the host and the component and saying its
+    step did not return (not "no reply"), the CSV and the recording whole up to tick 2."""
+    for name in ("Counter", faulty):
+        shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
+    ssd = write_ssd(tmp_path, f"hang{faulty}", [component("c", "Counter.fmu"),
+                                                component("f", f"{faulty}.fmu", params={"fail_at": 0.3})], [],
+                    h=0.1, stop=5.0)
+    w = loopback_worker()
+    out, rec = tmp_path / "h.csv", tmp_path / "h.mcap"
+    t0 = time.monotonic()
+    proc = rtcosim("run", ssd, "--out", out, "--record", rec, "--watchdog", "2", "--param", "f.mode=7",
+                   "--remote", f"f={w.host}")
+    took = time.monotonic() - t0
+    w.kill()  # its main thread is inside the FMU for good: SIGTERM cannot end it
+    assert proc.returncode != 0
+    err = _errors(proc.stderr)
+    assert len(err) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert w.host in err[0] and "component 'f'" in err[0] and "did not return from its step" in err[0], err[0]
+    assert "no reply" not in err[0] and "t=0.3" in err[0], err[0]
+    rows = read_csv(out)
+    assert [round(float(r["time"]) / 0.1) for r in rows] == [0, 1, 2, 3]  # the steps from t=0, 0.1, 0.2 committed
+    info = rtcosim("rec", "info", rec)
+    assert info.returncode == 0 and "4 ticks, t=0..0.3 s" in info.stdout and "ended: failed" in info.stdout, info.stdout
+    assert took < 15, took  # start-up, the proxy's half-watchdog wait and its probe; never the 5 s of the run
+
+
+def test_a_binary_step_off_the_agreed_layout_is_refused(tmp_path, test_fmus, loopback_worker):
+    """The worker checks every binary step against the layout agreed for that component:
+    a short or long request, or one for a component without a layout, is answered with a
+    failure and never stepped; a step in the layout gives the FMU's output (Gain: y = k u)."""
+    import struct
+
+    from orchestrator.engine.remote import (
+        _DONE,
+        _FAILED,
+        _OK,
+        _STEP,
+        RemoteLink,
+        RemoteWorkerError,
+        fmu_sha256,
+    )
+
+    shutil.copy(test_fmus["Gain"], tmp_path / "Gain.fmu")
+    w = loopback_worker()
+    link = RemoteLink(w.host, ["g"], timeout=5.0)
+    try:
+        fmu = str(tmp_path / "Gain.fmu")
+        link.call({"op": "open", "id": "0", "name": "g", "fmu": "Gain.fmu", "sha256": fmu_sha256(fmu), "guid": ""},
+                  init=True)
+        link.call({"op": "init", "id": "0", "start": 0.0, "stop": None, "tolerance": None,
+                   "values": [["k", -0.5]]}, init=True)
+        link.call({"op": "exit_init", "id": "0"}, init=True)
+
+        def step(payload_values: bytes, t=0.0, ident=0):
+            seq = link.next_seq()
+            data = link.exchange(_STEP.pack(83, seq, ident, t, 0.01) + payload_values, seq)
+            return _DONE.unpack_from(data), data[_DONE.size:]
+        (_k, status, _s, _l), text = step(struct.pack("<d", 2.0))
+        assert status == _FAILED and b"no agreed layout" in text
+        with pytest.raises(RemoteWorkerError, match="wire type 99"):
+            link.call({"op": "layout", "id": "0", "sets": [[99, [1]]], "gets": []})
+        assert link.call({"op": "layout", "id": "0", "sets": [[0, [1]]], "gets": [[0, [3]]]})["in"] == 8
+        for wrong in (b"", struct.pack("<dd", 2.0, 3.0), b"\0" * 7):
+            (_k, status, _s, _l), text = step(wrong)
+            assert status == _FAILED and f"the agreed layout has {_STEP.size + 8}".encode() in text, text
+        (_k, status, _s, last), out = step(struct.pack("<d", 2.0))
+        assert status == _OK and last == 0.01 and struct.unpack("<d", out) == (-1.0,)
+        link.call({"op": "close", "id": "0"}, init=True)
+    finally:
+        link.close()
+
+
+def test_a_remote_fmu_hanging_in_initialization_is_named_by_host_and_component(tmp_path, test_fmus):
+    """FAULTY_LIFECYCLE on the worker: fmi2ExitInitializationMode never returns there. The
+    proxy answers within half the watchdog, before the supervisor's own watch of that call,
+    and names the host, the component and the call."""
+    for name in ("Counter", "Faulty"):
+        shutil.copy(test_fmus[name], tmp_path / f"{name}.fmu")
+    ssd = write_ssd(tmp_path, "hanginit", [component("c", "Counter.fmu"), component("f", "Faulty.fmu")], [],
+                    h=0.1, stop=1.0)
+    host = f"tcp/127.0.0.1:{_free_port()}"
+    w = Worker(host, tmp_path, env={"FAULTY_LIFECYCLE": "ExitInitializationMode:hang"})
+    try:
+        proc = rtcosim("run", ssd, "--out", tmp_path / "o.csv", "--watchdog", "2", "--remote", f"f={host}")
+    finally:
+        w.kill()
+    err = _errors(proc.stderr)
+    assert proc.returncode != 0 and len(err) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert host in err[0] and "component 'f'" in err[0] and "exit from initialization" in err[0], err[0]
