@@ -19,7 +19,10 @@ layout runs repeatedly, each time in a fresh process; the table shows the median
 runs' mean tick (wall time / ticks) and of their median tick (the tick loop's own
 histogram). The headline is the loopback remote worker's extra median tick over the
 local baseline, and its ratio to the round trip; the JSON against binary line times
-the former and the present encoding of one step in this process.
+the former and the present encoding of one step in this process. Then the same loop in
+real time at 1 ms, local and with the Gain on the loopback worker in turn: deadline
+misses and turnaround (a remote step waits for threads that sleep between ticks, on
+both hosts, so it costs more than as fast as possible).
 
     python benchmarks/remote.py [--quick]
 """
@@ -57,12 +60,16 @@ def _system(fmus: dict, gain_worker=None, gain_host=None, int_host=None):
                            connections=cons, base_step=H, start_time=0.0, stop_time=1e9)
 
 
-def _run(fmus, ticks, workers, gain_worker, gain_host, int_host, queue) -> None:
+def _run(fmus, ticks, workers, gain_worker, gain_host, int_host, queue, realtime=False) -> None:
     from orchestrator.plan import build_plan
     from orchestrator.run import RunOptions, run_plan
 
     plan = build_plan(_system(fmus, gain_worker, gain_host, int_host), stop_time=ticks * H, step=H)
-    res = run_plan(plan, RunOptions(workers=workers, name=f"remotebench{os.getpid()}"))
+    res = run_plan(plan, RunOptions(workers=workers, name=f"remotebench{os.getpid()}", realtime=realtime))
+    if realtime:  # deadline misses, and the turnaround's median, p99 and max
+        t = res.stats["tick"]
+        queue.put((t["misses"], t["median"], t["p99"], t["max"]))
+        return
     # the mean (wall time / ticks) and the median tick (the tick loop's histogram, ~9 % bins):
     # on a shared machine a few stalls of milliseconds move the mean, not the median
     queue.put((res.wall_seconds / res.ticks * 1e6, res.stats["tick"]["median"]))
@@ -77,6 +84,16 @@ def _measure(fmus, ticks, repeats, workers, gain_worker=None, gain_host=None, in
         p.start()
         out.append(_result(p, q))
     return statistics.median(m for m, _d in out), statistics.median(d for _m, d in out)
+
+
+def _realtime(fmus, ticks, gain_host=None) -> tuple:
+    """One real-time run at 1 ms (the loop of two, the Gain local or on ``gain_host``):
+    (misses, median, p99, max turnaround in us)."""
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    p = ctx.Process(target=_run, args=(fmus, ticks, 1, None, gain_host, None, q, True))
+    p.start()
+    return _result(p, q)
 
 
 def _result(p, q):
@@ -287,6 +304,12 @@ def main() -> None:
         loop = _measure(fmus, ticks, repeats, 1, gain_host=loop_host)
         both = _measure(fmus, ticks, repeats, 1, gain_host=loop_host, int_host=loop_host)
         bare = _bare(loop_host, fmus["Gain"], echoes)
+        # in real time at 1 kHz, local and remote in turn (the machine's load falls on both alike)
+        rt_ticks = 2000 if args.quick else 10000
+        rt_rows = []
+        for _ in range(1 if args.quick else 2):
+            rt_rows.append(("local", _realtime(fmus, rt_ticks)))
+            rt_rows.append(("remote, loopback", _realtime(fmus, rt_ticks, gain_host=loop_host)))
     finally:
         w.stop()
     floor_host = f"tcp/127.0.0.1:{_free_port()}"
@@ -321,6 +344,15 @@ def main() -> None:
     print(f"one step request to the worker outside the tick loop: {bare:.1f} us over loopback "
           f"(floor {loop_floor:.1f})" + (f", {ns_bare:.1f} us over the veth link" if ns is not None else ""))
     print(f"zenoh round trip by query/reply instead of put/subscribe: {query_floor:.1f} us over loopback")
+    print(f"\nin real time at 1 ms ({rt_ticks} ticks a run, local and remote in turn): deadline misses and "
+          "tick turnaround [us]")
+    print(f"{'run':20s} {'misses':>7s} {'median':>8s} {'p99':>8s} {'max':>9s}")
+    for name, (misses, med, p99, mx) in rt_rows:
+        print(f"{name:20s} {misses:7d} {med:8.1f} {p99:8.1f} {mx:9.1f}")
+    rt_local = sum(r[1][0] for r in rt_rows if r[0] == "local")
+    rt_remote = sum(r[1][0] for r in rt_rows if r[0] != "local")
+    print(f"a remote worker at 1 kHz in real time adds deadline misses = {rt_remote - rt_local} "
+          f"({rt_remote} against {rt_local} local)")
     js, binary = _codec_costs()
     print(f"encoding and decoding one step's request and reply: JSON {js:.1f} us, binary {binary:.1f} us")
     print(json.dumps({n: [round(u, 2), round(d, 2)] for n, (u, d), _f in rows}))
