@@ -14,6 +14,8 @@
  *   static void me_event(MeInst *m, fmi2EventInfo *ev)  the discrete update of one event iteration
  *   static int  me_step_event(MeInst *m)            completedIntegratorStep: ask for event mode?
  *
+ * The model hooks, the instance and the functions alike in FMI 2.0 and 3.0 are in
+ * tf_me_core.h; this header adds the FMI 2.0 rest.
  * Only what the models need: no FMU state, no directional derivatives (those return
  * fmi2Error). With ME_FMI3 defined the same model builds as an FMI 3.0 Model Exchange FMU
  * (tf_me3.h; Integer VRs are Int32 there). Setting time-dependent values follows the FMI 2 state machine loosely:
@@ -32,27 +34,16 @@
 
 #include "fmi2Functions.h"
 
-typedef struct MeInst MeInst;
-static void me_start(MeInst *m);
-static void me_initialize(MeInst *m);
-static void me_derivatives(MeInst *m, double *dx);
-static void me_indicators(MeInst *m, double *z);
-static void me_outputs(MeInst *m);
-static void me_event(MeInst *m, fmi2EventInfo *ev);
-static int me_step_event(MeInst *m);
-
-enum { ME_INSTANTIATED, ME_INIT, ME_EVENT, ME_CONTINUOUS, ME_TERMINATED };
-
-struct MeInst {
-    double r[ME_NR];
-    int i[ME_NI > 0 ? ME_NI : 1];
-    int mode;
-    double next_time; /* INFINITY: no time event */
-    int pending_step_event;
-    int terminate;
-    fmi2CallbackFunctions cb;
+#define ME_PREFIX fmi2
+#define ME_STATUS fmi2Status
+#define ME_OK fmi2OK
+#define ME_INSTANCE fmi2Component
+#define ME_FLOAT fmi2Real
+#define ME_DERIVATIVES_NAME GetDerivatives
+#define ME_CALLBACKS \
+    fmi2CallbackFunctions cb; \
     char name[128];
-};
+#include "tf_me_core.h" /* the hooks, the instance, the version-neutral functions */
 
 static void me_log(MeInst *m, fmi2Status st, const char *fmt, const char *fn) {
     if (m->cb.logger) m->cb.logger(m->cb.componentEnvironment, m->name, st, "logStatusError", fmt, fn, ME_IDENTIFIER);
@@ -84,12 +75,9 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (!m) return NULL;
     if (f) m->cb = *f;
     snprintf(m->name, sizeof m->name, "%s", name ? name : "");
-    m->next_time = INFINITY;
-    me_start(m);
+    me_start_values(m);
     return m;
 }
-
-void fmi2FreeInstance(fmi2Component c) { free(c); }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real t0, fmi2Boolean stopDef,
                                fmi2Real stop) {
@@ -100,41 +88,13 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { ((MeInst *)c)->mode = ME_INIT; return fmi2OK; }
 
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    MeInst *m = (MeInst *)c;
-    me_initialize(m);
-    m->mode = ME_EVENT;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Terminate(fmi2Component c) { ((MeInst *)c)->mode = ME_TERMINATED; return fmi2OK; }
-
-fmi2Status fmi2Reset(fmi2Component c) {
-    MeInst *m = (MeInst *)c;
-    memset(m->r, 0, sizeof m->r);
-    memset(m->i, 0, sizeof m->i);
-    m->mode = ME_INSTANTIATED;
-    m->next_time = INFINITY;
-    me_start(m);
-    return fmi2OK;
-}
-
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
-    MeInst *m = (MeInst *)c;
-    me_outputs(m);
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] >= ME_NR) return me_unsupported(c, "fmi2GetReal of an unknown value reference");
-        v[k] = m->r[vr[k]];
-    }
+    if (!me_get_reals((MeInst *)c, vr, n, v)) return me_unsupported(c, "fmi2GetReal of an unknown value reference");
     return fmi2OK;
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
-    MeInst *m = (MeInst *)c;
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] < ME_NR || vr[k] >= ME_NR + ME_NI) return me_unsupported(c, "fmi2GetInteger of an unknown value reference");
-        v[k] = m->i[vr[k] - ME_NR];
-    }
+    if (!me_get_ints((MeInst *)c, vr, n, v)) return me_unsupported(c, "fmi2GetInteger of an unknown value reference");
     return fmi2OK;
 }
 
@@ -149,20 +109,13 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
-    MeInst *m = (MeInst *)c;
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] == 0 || vr[k] >= ME_NR) return me_unsupported(c, "fmi2SetReal of time or an unknown value reference");
-        m->r[vr[k]] = v[k];
-    }
+    if (!me_set_reals((MeInst *)c, vr, n, v))
+        return me_unsupported(c, "fmi2SetReal of time or an unknown value reference");
     return fmi2OK;
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]) {
-    MeInst *m = (MeInst *)c;
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] < ME_NR || vr[k] >= ME_NR + ME_NI) return me_unsupported(c, "fmi2SetInteger of an unknown value reference");
-        m->i[vr[k] - ME_NR] = v[k];
-    }
+    if (!me_set_ints((MeInst *)c, vr, n, v)) return me_unsupported(c, "fmi2SetInteger of an unknown value reference");
     return fmi2OK;
 }
 
@@ -199,22 +152,10 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 
 /* ---- Model Exchange ------------------------------------------------------------------ */
 
-fmi2Status fmi2EnterEventMode(fmi2Component c) { ((MeInst *)c)->mode = ME_EVENT; return fmi2OK; }
-
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *ev) {
-    MeInst *m = (MeInst *)c;
-    ev->newDiscreteStatesNeeded = fmi2False;
-    ev->terminateSimulation = fmi2False;
-    ev->nominalsOfContinuousStatesChanged = fmi2False;
-    ev->valuesOfContinuousStatesChanged = fmi2False;
-    me_event(m, ev);
-    ev->nextEventTimeDefined = isfinite(m->next_time) ? fmi2True : fmi2False;
-    ev->nextEventTime = isfinite(m->next_time) ? m->next_time : 0.0;
-    if (ev->terminateSimulation) m->terminate = 1;
+    me_update_discrete_states((MeInst *)c, ev, &ev->nextEventTimeDefined, &ev->nextEventTime);
     return fmi2OK;
 }
-
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { ((MeInst *)c)->mode = ME_CONTINUOUS; return fmi2OK; }
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetPrior, fmi2Boolean *enterEventMode,
                                        fmi2Boolean *terminateSimulation) {
@@ -222,40 +163,6 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetPrior, 
     (void)noSetPrior;
     *enterEventMode = me_step_event(m) ? fmi2True : fmi2False;
     *terminateSimulation = fmi2False;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((MeInst *)c)->r[0] = t; return fmi2OK; }
-
-fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
-    MeInst *m = (MeInst *)c;
-    if (nx != ME_NX) return me_unsupported(c, "fmi2SetContinuousStates with the wrong number of states");
-    for (size_t k = 0; k < nx; k++) m->r[ME_STATE_VR[k]] = x[k];
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) {
-    if (nx != ME_NX) return me_unsupported(c, "fmi2GetDerivatives with the wrong number of states");
-    me_derivatives((MeInst *)c, dx);
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t nz) {
-    if (nz != ME_NZ) return me_unsupported(c, "fmi2GetEventIndicators with the wrong number of indicators");
-    if (nz) me_indicators((MeInst *)c, z);
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    MeInst *m = (MeInst *)c;
-    if (nx != ME_NX) return me_unsupported(c, "fmi2GetContinuousStates with the wrong number of states");
-    for (size_t k = 0; k < nx; k++) x[k] = m->r[ME_STATE_VR[k]];
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    (void)c;
-    for (size_t k = 0; k < nx; k++) x[k] = 1.0;
     return fmi2OK;
 }
 

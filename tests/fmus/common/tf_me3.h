@@ -1,6 +1,7 @@
 /* tf_me3.h - the FMI 3.0 Model Exchange functions of a test FMU (ME only), included by
  * tf_me2.h when ME_FMI3 is defined: the model hooks are the same (see tf_me2.h); the
- * model's discrete update fills an fmi2EventInfo-shaped record defined here. Integer
+ * model's discrete update fills an fmi2EventInfo-shaped record defined here; the
+ * functions alike in both versions are in tf_me_core.h. Integer
  * variables are Int32. FMU state, directional derivatives, clocks and the types the
  * models have no variables of return fmi3Error. */
 #ifndef TF_ME3_H
@@ -19,27 +20,16 @@ typedef struct {
 #define fmi2True 1
 #define fmi2False 0
 
-typedef struct MeInst MeInst;
-static void me_start(MeInst *m);
-static void me_initialize(MeInst *m);
-static void me_derivatives(MeInst *m, double *dx);
-static void me_indicators(MeInst *m, double *z);
-static void me_outputs(MeInst *m);
-static void me_event(MeInst *m, fmi2EventInfo *ev);
-static int me_step_event(MeInst *m);
-
-enum { ME_INSTANTIATED, ME_INIT, ME_EVENT, ME_CONTINUOUS, ME_TERMINATED };
-
-struct MeInst {
-    double r[ME_NR];
-    int i[ME_NI > 0 ? ME_NI : 1];
-    int mode;
-    double next_time;
-    int pending_step_event;
-    int terminate;
-    fmi3InstanceEnvironment env;
+#define ME_PREFIX fmi3
+#define ME_STATUS fmi3Status
+#define ME_OK fmi3OK
+#define ME_INSTANCE fmi3Instance
+#define ME_FLOAT fmi3Float64
+#define ME_DERIVATIVES_NAME GetContinuousStateDerivatives
+#define ME_CALLBACKS \
+    fmi3InstanceEnvironment env; \
     fmi3LogMessageCallback log;
-};
+#include "tf_me_core.h" /* the hooks, the instance, the version-neutral functions */
 
 static fmi3Status me_unsupported(fmi3Instance c, const char *fn) {
     MeInst *m = (MeInst *)c;
@@ -68,8 +58,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi
     if (!m) return NULL;
     m->env = env;
     m->log = log;
-    m->next_time = INFINITY;
-    me_start(m);
+    me_start_values(m);
     return m;
 }
 
@@ -82,8 +71,6 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance c) { free(c); }
-
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tolDef, fmi3Float64 tol, fmi3Float64 t0,
                                        fmi3Boolean stopDef, fmi3Float64 stop) {
     MeInst *m = (MeInst *)c;
@@ -93,63 +80,27 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tolDef, fmi3F
     return fmi3OK;
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
-    MeInst *m = (MeInst *)c;
-    me_initialize(m);
-    m->mode = ME_EVENT;
-    return fmi3OK;
-}
-
-fmi3Status fmi3EnterEventMode(fmi3Instance c) { ((MeInst *)c)->mode = ME_EVENT; return fmi3OK; }
-fmi3Status fmi3Terminate(fmi3Instance c) { ((MeInst *)c)->mode = ME_TERMINATED; return fmi3OK; }
-fmi3Status fmi3Reset(fmi3Instance c) {
-    MeInst *m = (MeInst *)c;
-    memset(m->r, 0, sizeof m->r);
-    memset(m->i, 0, sizeof m->i);
-    m->mode = ME_INSTANTIATED;
-    m->next_time = INFINITY;
-    me_start(m);
-    return fmi3OK;
-}
-
 fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Float64 v[], size_t nv) {
-    MeInst *m = (MeInst *)c;
     (void)nv;
-    me_outputs(m);
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] >= ME_NR) return me_unsupported(c, "fmi3GetFloat64 of an unknown value reference");
-        v[k] = m->r[vr[k]];
-    }
+    if (!me_get_reals((MeInst *)c, vr, n, v)) return me_unsupported(c, "fmi3GetFloat64 of an unknown value reference");
     return fmi3OK;
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Float64 v[], size_t nv) {
-    MeInst *m = (MeInst *)c;
     (void)nv;
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] == 0 || vr[k] >= ME_NR) return me_unsupported(c, "fmi3SetFloat64 of time or an unknown value reference");
-        m->r[vr[k]] = v[k];
-    }
+    if (!me_set_reals((MeInst *)c, vr, n, v)) return me_unsupported(c, "fmi3SetFloat64 of time or an unknown value reference");
     return fmi3OK;
 }
 
 fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Int32 v[], size_t nv) {
-    MeInst *m = (MeInst *)c;
     (void)nv;
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] < ME_NR || vr[k] >= ME_NR + ME_NI) return me_unsupported(c, "fmi3GetInt32 of an unknown value reference");
-        v[k] = m->i[vr[k] - ME_NR];
-    }
+    if (!me_get_ints((MeInst *)c, vr, n, v)) return me_unsupported(c, "fmi3GetInt32 of an unknown value reference");
     return fmi3OK;
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t n, const fmi3Int32 v[], size_t nv) {
-    MeInst *m = (MeInst *)c;
     (void)nv;
-    for (size_t k = 0; k < n; k++) {
-        if (vr[k] < ME_NR || vr[k] >= ME_NR + ME_NI) return me_unsupported(c, "fmi3SetInt32 of an unknown value reference");
-        m->i[vr[k] - ME_NR] = v[k];
-    }
+    if (!me_set_ints((MeInst *)c, vr, n, v)) return me_unsupported(c, "fmi3SetInt32 of an unknown value reference");
     return fmi3OK;
 }
 
@@ -176,59 +127,22 @@ ME3_NO_TYPE(String, fmi3String)
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *again, fmi3Boolean *terminate,
                                     fmi3Boolean *nominals, fmi3Boolean *values, fmi3Boolean *next_defined,
                                     fmi3Float64 *next_time) {
-    MeInst *m = (MeInst *)c;
-    fmi2EventInfo ev = {0, 0, 0, 0};
-    me_event(m, &ev);
+    fmi2EventInfo ev;
+    int defined;
+    me_update_discrete_states((MeInst *)c, &ev, &defined, next_time);
     *again = ev.newDiscreteStatesNeeded != 0;
     *terminate = ev.terminateSimulation != 0;
     *nominals = ev.nominalsOfContinuousStatesChanged != 0;
     *values = ev.valuesOfContinuousStatesChanged != 0;
-    *next_defined = isfinite(m->next_time) ? fmi3True : fmi3False;
-    *next_time = isfinite(m->next_time) ? m->next_time : 0.0;
+    *next_defined = defined ? fmi3True : fmi3False;
     return fmi3OK;
 }
-
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { ((MeInst *)c)->mode = ME_CONTINUOUS; return fmi3OK; }
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean noSetPrior, fmi3Boolean *enter,
                                        fmi3Boolean *terminate) {
     (void)noSetPrior;
     *enter = me_step_event((MeInst *)c) ? fmi3True : fmi3False;
     *terminate = fmi3False;
-    return fmi3OK;
-}
-
-fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { ((MeInst *)c)->r[0] = t; return fmi3OK; }
-
-fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t nx) {
-    MeInst *m = (MeInst *)c;
-    if (nx != ME_NX) return me_unsupported(c, "fmi3SetContinuousStates with the wrong number of states");
-    for (size_t k = 0; k < nx; k++) m->r[ME_STATE_VR[k]] = x[k];
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t nx) {
-    if (nx != ME_NX) return me_unsupported(c, "fmi3GetContinuousStateDerivatives with the wrong number of states");
-    me_derivatives((MeInst *)c, dx);
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t nz) {
-    if (nz != ME_NZ) return me_unsupported(c, "fmi3GetEventIndicators with the wrong number of indicators");
-    if (nz) me_indicators((MeInst *)c, z);
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
-    MeInst *m = (MeInst *)c;
-    if (nx != ME_NX) return me_unsupported(c, "fmi3GetContinuousStates with the wrong number of states");
-    for (size_t k = 0; k < nx; k++) x[k] = m->r[ME_STATE_VR[k]];
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t nx) {
-    (void)c;
-    for (size_t k = 0; k < nx; k++) x[k] = 1.0;
     return fmi3OK;
 }
 
