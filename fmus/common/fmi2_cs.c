@@ -8,6 +8,9 @@
 
 #include "model.h"
 
+#define FMU_API_PREFIX "fmi2"
+#include "fmu_core.h" /* the part the FMI 2 and FMI 3 layers share */
+
 #define SER_MAGIC 0x52544353u /* "RTCS" */
 
 static void *fmu_calloc(Instance *inst, size_t n, size_t size) {
@@ -40,49 +43,6 @@ void fmu_log(Instance *inst, fmi2Status status, const char *category, const char
     inst->cb.logger(inst->cb.componentEnvironment, inst->name ? inst->name : MODEL_IDENTIFIER_STR,
                     status, category, msg);
 }
-
-int fmu_check_range(Instance *inst, int index, double lo, double hi) {
-    double v = inst->d.r[index];
-    if (!(v >= lo && v <= hi)) { /* also catches NaN */
-        fmu_log(inst, fmi2Error, "logStatusError",
-                "parameter %s = %g is outside its valid range [%g, %g]", REAL_NAME[index], v, lo, hi);
-        return 1;
-    }
-    return 0;
-}
-
-int fmu_check_positive(Instance *inst, int index) {
-    double v = inst->d.r[index];
-    if (!(v > 0.0) || isinf(v)) {
-        fmu_log(inst, fmi2Error, "logStatusError", "parameter %s = %g must be positive and finite",
-                REAL_NAME[index], v);
-        return 1;
-    }
-    return 0;
-}
-
-static void set_defaults(Instance *inst) {
-    int k;
-    memset(&inst->d, 0, sizeof inst->d);
-    for (k = 0; k < N_REAL; k++) inst->d.r[k] = REAL_START[k];
-    for (k = 0; k < N_INTEGER; k++) inst->d.i[k] = INTEGER_START[k];
-    for (k = 0; k < N_BOOLEAN; k++) inst->d.b[k] = BOOLEAN_START[k] ? fmi2True : fmi2False;
-    inst->init_dirty = 1;
-}
-
-static int bad_state(Instance *inst, const char *fn, int allowed_mask) {
-    if (!inst) return 1;
-    if ((1 << inst->state) & allowed_mask) return 0;
-    fmu_log(inst, fmi2Error, "logStatusError", "%s must not be called in state %d", fn, (int)inst->state);
-    return 1;
-}
-
-#define M_INST (1 << ST_INSTANTIATED)
-#define M_INIT (1 << ST_INITIALIZATION)
-#define M_STEP (1 << ST_STEP)
-#define M_TERM (1 << ST_TERMINATED)
-#define M_ERR (1 << ST_ERROR)
-#define M_ANY (M_INST | M_INIT | M_STEP | M_TERM | M_ERR)
 
 /* ---------------------------------------------------------------- common functions */
 
@@ -126,7 +86,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     inst->name = (char *)fmu_calloc(inst, n, 1);
     if (inst->name) memcpy(inst->name, tmp.name, n);
     inst->logging_on = loggingOn ? 1 : 0;
-    set_defaults(inst);
+    reset_data(inst);
     inst->state = ST_INSTANTIATED;
     return inst;
 }
@@ -150,7 +110,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     Instance *inst = (Instance *)c;
     (void)toleranceDefined;
     (void)tolerance;
-    if (bad_state(inst, "fmi2SetupExperiment", M_INST)) return fmi2Error;
+    if (wrong_state(inst, "fmi2SetupExperiment", IN_INST)) return fmi2Error;
     inst->start_time = startTime;
     inst->stop_time = stopTime;
     inst->stop_time_defined = stopTimeDefined ? 1 : 0;
@@ -160,7 +120,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     Instance *inst = (Instance *)c;
-    if (bad_state(inst, "fmi2EnterInitializationMode", M_INST)) return fmi2Error;
+    if (wrong_state(inst, "fmi2EnterInitializationMode", IN_INST)) return fmi2Error;
     inst->state = ST_INITIALIZATION;
     inst->d.time = inst->start_time;
     inst->init_dirty = 1;
@@ -169,20 +129,13 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Instance *inst = (Instance *)c;
-    if (bad_state(inst, "fmi2ExitInitializationMode", M_INIT)) return fmi2Error;
-    if (model_initialize(inst) != 0) {
-        fmu_log(inst, fmi2Error, "logStatusError", "initialization failed: see the messages above");
-        inst->state = ST_ERROR;
-        return fmi2Error;
-    }
-    inst->init_dirty = 0;
-    inst->state = ST_STEP;
-    return fmi2OK;
+    if (wrong_state(inst, "fmi2ExitInitializationMode", IN_INIT)) return fmi2Error;
+    return exit_initialization(inst) ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     Instance *inst = (Instance *)c;
-    if (bad_state(inst, "fmi2Terminate", M_STEP | M_ERR)) return fmi2Error;
+    if (wrong_state(inst, "fmi2Terminate", IN_STEP | IN_ERR)) return fmi2Error;
     inst->state = ST_TERMINATED;
     return fmi2OK;
 }
@@ -190,40 +143,18 @@ fmi2Status fmi2Terminate(fmi2Component c) {
 fmi2Status fmi2Reset(fmi2Component c) {
     Instance *inst = (Instance *)c;
     if (!inst) return fmi2Error;
-    set_defaults(inst);
+    reset_data(inst);
     inst->state = ST_INSTANTIATED;
     return fmi2OK;
 }
 
 /* ---------------------------------------------------------------- get / set */
 
-static int refresh_initial(Instance *inst) {
-    /* In initialization mode the outputs are computed from the parameters on demand. */
-    if (inst->state == ST_INITIALIZATION && inst->init_dirty) {
-        if (model_initialize(inst) != 0) return 1;
-        inst->init_dirty = 0;
-    }
-    return 0;
-}
-
-static int settable(Instance *inst, int kind, const char *name) {
-    if (kind == KIND_OUTPUT || kind == KIND_LOCAL) {
-        fmu_log(inst, fmi2Error, "logStatusError", "variable %s is not an input or parameter and cannot be set", name);
-        return 0;
-    }
-    if (kind == KIND_FIXED && inst->state != ST_INSTANTIATED && inst->state != ST_INITIALIZATION) {
-        fmu_log(inst, fmi2Error, "logStatusError",
-                "fixed parameter %s can only be set before fmi2ExitInitializationMode", name);
-        return 0;
-    }
-    return 1;
-}
-
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     Instance *inst = (Instance *)c;
     size_t k;
-    if (bad_state(inst, "fmi2GetReal", M_INST | M_INIT | M_STEP | M_TERM | M_ERR)) return fmi2Error;
-    if (nvr && refresh_initial(inst)) return fmi2Error;
+    if (wrong_state(inst, "fmi2GetReal", IN_ANY)) return fmi2Error;
+    if (nvr && refresh_outputs(inst)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
         if (vr[k] >= N_REAL) {
             fmu_log(inst, fmi2Error, "logStatusError", "fmi2GetReal: no Real with value reference %u", vr[k]);
@@ -237,11 +168,11 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     Instance *inst = (Instance *)c;
     size_t k;
-    if (bad_state(inst, "fmi2GetInteger", M_ANY)) return fmi2Error;
-    if (nvr && refresh_initial(inst)) return fmi2Error;
+    if (wrong_state(inst, "fmi2GetInteger", IN_ANY)) return fmi2Error;
+    if (nvr && refresh_outputs(inst)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
-        unsigned int idx = vr[k] - VR_INTEGER_BASE;
-        if (vr[k] < VR_INTEGER_BASE || idx >= N_INTEGER) {
+        long idx = int_index(vr[k]);
+        if (idx < 0) {
             fmu_log(inst, fmi2Error, "logStatusError", "fmi2GetInteger: no Integer with value reference %u", vr[k]);
             return fmi2Error;
         }
@@ -253,11 +184,11 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     Instance *inst = (Instance *)c;
     size_t k;
-    if (bad_state(inst, "fmi2GetBoolean", M_ANY)) return fmi2Error;
-    if (nvr && refresh_initial(inst)) return fmi2Error;
+    if (wrong_state(inst, "fmi2GetBoolean", IN_ANY)) return fmi2Error;
+    if (nvr && refresh_outputs(inst)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
-        unsigned int idx = vr[k] - VR_BOOLEAN_BASE;
-        if (vr[k] < VR_BOOLEAN_BASE || idx >= N_BOOLEAN) {
+        long idx = bool_index(vr[k]);
+        if (idx < 0) {
             fmu_log(inst, fmi2Error, "logStatusError", "fmi2GetBoolean: no Boolean with value reference %u", vr[k]);
             return fmi2Error;
         }
@@ -281,13 +212,13 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     Instance *inst = (Instance *)c;
     size_t k;
-    if (bad_state(inst, "fmi2SetReal", M_INST | M_INIT | M_STEP)) return fmi2Error;
+    if (wrong_state(inst, "fmi2SetReal", IN_INST | IN_INIT | IN_STEP)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
         if (vr[k] >= N_REAL) {
             fmu_log(inst, fmi2Error, "logStatusError", "fmi2SetReal: no Real with value reference %u", vr[k]);
             return fmi2Error;
         }
-        if (!settable(inst, REAL_KIND[vr[k]], REAL_NAME[vr[k]])) return fmi2Error;
+        if (!may_set(inst, "fmi2SetReal", REAL_KIND[vr[k]], REAL_NAME[vr[k]])) return fmi2Error;
         inst->d.r[vr[k]] = value[k];
     }
     if (nvr) inst->init_dirty = 1;
@@ -297,14 +228,14 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
     Instance *inst = (Instance *)c;
     size_t k;
-    if (bad_state(inst, "fmi2SetInteger", M_INST | M_INIT | M_STEP)) return fmi2Error;
+    if (wrong_state(inst, "fmi2SetInteger", IN_INST | IN_INIT | IN_STEP)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
-        unsigned int idx = vr[k] - VR_INTEGER_BASE;
-        if (vr[k] < VR_INTEGER_BASE || idx >= N_INTEGER) {
+        long idx = int_index(vr[k]);
+        if (idx < 0) {
             fmu_log(inst, fmi2Error, "logStatusError", "fmi2SetInteger: no Integer with value reference %u", vr[k]);
             return fmi2Error;
         }
-        if (!settable(inst, INTEGER_KIND[idx], INTEGER_NAME[idx])) return fmi2Error;
+        if (!may_set(inst, "fmi2SetInteger", INTEGER_KIND[idx], INTEGER_NAME[idx])) return fmi2Error;
         inst->d.i[idx] = value[k];
     }
     if (nvr) inst->init_dirty = 1;
@@ -314,14 +245,14 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
     Instance *inst = (Instance *)c;
     size_t k;
-    if (bad_state(inst, "fmi2SetBoolean", M_INST | M_INIT | M_STEP)) return fmi2Error;
+    if (wrong_state(inst, "fmi2SetBoolean", IN_INST | IN_INIT | IN_STEP)) return fmi2Error;
     for (k = 0; k < nvr; k++) {
-        unsigned int idx = vr[k] - VR_BOOLEAN_BASE;
-        if (vr[k] < VR_BOOLEAN_BASE || idx >= N_BOOLEAN) {
+        long idx = bool_index(vr[k]);
+        if (idx < 0) {
             fmu_log(inst, fmi2Error, "logStatusError", "fmi2SetBoolean: no Boolean with value reference %u", vr[k]);
             return fmi2Error;
         }
-        if (!settable(inst, BOOLEAN_KIND[idx], BOOLEAN_NAME[idx])) return fmi2Error;
+        if (!may_set(inst, "fmi2SetBoolean", BOOLEAN_KIND[idx], BOOLEAN_NAME[idx])) return fmi2Error;
         inst->d.b[idx] = value[k] ? fmi2True : fmi2False;
     }
     if (nvr) inst->init_dirty = 1;
@@ -337,7 +268,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     Instance *inst = (Instance *)c;
     ModelData *snap;
-    if (bad_state(inst, "fmi2GetFMUstate", M_INIT | M_STEP | M_TERM | M_ERR)) return fmi2Error;
+    if (wrong_state(inst, "fmi2GetFMUstate", IN_INIT | IN_STEP | IN_TERM | IN_ERR)) return fmi2Error;
     if (!FMUstate) return fmi2Error;
     snap = (ModelData *)*FMUstate;
     if (!snap) {
@@ -354,14 +285,12 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     Instance *inst = (Instance *)c;
-    if (bad_state(inst, "fmi2SetFMUstate", M_INIT | M_STEP | M_TERM | M_ERR)) return fmi2Error;
+    if (wrong_state(inst, "fmi2SetFMUstate", IN_INIT | IN_STEP | IN_TERM | IN_ERR)) return fmi2Error;
     if (!FMUstate) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi2SetFMUstate: null state");
         return fmi2Error;
     }
-    memcpy(&inst->d, FMUstate, sizeof(ModelData));
-    if (inst->state == ST_ERROR || inst->state == ST_TERMINATED) inst->state = ST_STEP;
-    inst->init_dirty = 0;
+    restore_state(inst, FMUstate);
     return fmi2OK;
 }
 
@@ -446,30 +375,13 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     Instance *inst = (Instance *)c;
-    int k;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (bad_state(inst, "fmi2DoStep", M_STEP)) return fmi2Error;
+    if (wrong_state(inst, "fmi2DoStep", IN_STEP)) return fmi2Error;
     if (!(communicationStepSize > 0.0) || !isfinite(currentCommunicationPoint)) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi2DoStep: invalid step size %g", communicationStepSize);
         return fmi2Error;
     }
-    if (fabs(currentCommunicationPoint - inst->d.time) > 1e-9 * (1.0 + fabs(inst->d.time)))
-        fmu_log(inst, fmi2OK, "logAll", "fmi2DoStep at t=%.9g while the FMU is at t=%.9g",
-                currentCommunicationPoint, inst->d.time);
-    if (model_do_step(inst, currentCommunicationPoint, communicationStepSize) != 0) {
-        inst->state = ST_ERROR;
-        return fmi2Error;
-    }
-    for (k = 0; k < N_REAL; k++) {
-        if (!isfinite(inst->d.r[k])) {
-            fmu_log(inst, fmi2Error, "logStatusError", "t=%.6f: %s became %g; the model diverged",
-                    currentCommunicationPoint + communicationStepSize, REAL_NAME[k], inst->d.r[k]);
-            inst->state = ST_ERROR;
-            return fmi2Error;
-        }
-    }
-    inst->d.time = currentCommunicationPoint + communicationStepSize;
-    return fmi2OK;
+    return step_model(inst, "fmi2DoStep", currentCommunicationPoint, communicationStepSize) ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {

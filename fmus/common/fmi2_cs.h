@@ -52,7 +52,8 @@ void fmu_log(Instance *inst, fmi2Status status, const char *category, const char
 #endif
     ;
 
-/* Check a Real parameter against a closed range; logs and returns 1 when outside. */
+/* Check a Real parameter against a closed range; logs and returns 1 when outside.
+ * (Both are defined in fmu_core.h, for the FMI 2 and FMI 3 layers alike.) */
 int fmu_check_range(Instance *inst, int index, double lo, double hi);
 /* Check a Real parameter is > 0 (strictly); logs and returns 1 when not. */
 int fmu_check_positive(Instance *inst, int index);

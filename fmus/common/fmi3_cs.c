@@ -29,6 +29,9 @@
 
 #include "fmi3Functions.h"
 
+#define FMU_API_PREFIX "fmi3"
+#include "fmu_core.h" /* the part the FMI 2 and FMI 3 layers share */
+
 #define SER3_MAGIC 0x33435452u /* "RTC3" */
 #define VR_TIME ((fmi3ValueReference)(VR_BOOLEAN_BASE + N_BOOLEAN))
 
@@ -41,9 +44,6 @@ typedef struct {
 } Fmu3;
 
 #define FMU3(inst) ((Fmu3 *)(inst))
-
-static const char *const STATE_NAME[] = {"Instantiated", "Initialization Mode", "Step Mode", "Terminated",
-                                         "an error state"};
 
 /* ---------------------------------------------------------------- the model interface */
 
@@ -68,37 +68,7 @@ void fmu_log(Instance *inst, fmi2Status status, const char *category, const char
     FMU3(inst)->log_message(FMU3(inst)->env, st, category, msg);
 }
 
-int fmu_check_range(Instance *inst, int index, double lo, double hi) {
-    double v = inst->d.r[index];
-    if (v >= lo && v <= hi) return 0; /* a NaN fails both */
-    fmu_log(inst, fmi2Error, "logStatusError", "parameter %s = %g is outside its valid range [%g, %g]",
-            REAL_NAME[index], v, lo, hi);
-    return 1;
-}
-
-int fmu_check_positive(Instance *inst, int index) {
-    double v = inst->d.r[index];
-    if (v > 0.0 && !isinf(v)) return 0;
-    fmu_log(inst, fmi2Error, "logStatusError", "parameter %s = %g must be positive and finite", REAL_NAME[index], v);
-    return 1;
-}
-
 /* ---------------------------------------------------------------- helpers */
-
-#define IN_INST (1 << ST_INSTANTIATED)
-#define IN_INIT (1 << ST_INITIALIZATION)
-#define IN_STEP (1 << ST_STEP)
-#define IN_TERM (1 << ST_TERMINATED)
-#define IN_ERR (1 << ST_ERROR)
-#define IN_ANY (IN_INST | IN_INIT | IN_STEP | IN_TERM | IN_ERR)
-
-/* Nonzero (and logged) when `fn` is not allowed in the instance's current state. */
-static int wrong_state(Instance *inst, const char *fn, int allowed) {
-    if (!inst) return 1;
-    if ((1 << inst->state) & allowed) return 0;
-    fmu_log(inst, fmi2Error, "logStatusError", "%s must not be called in %s", fn, STATE_NAME[inst->state]);
-    return 1;
-}
 
 /* Every variable is a scalar: one value per value reference. */
 static int wrong_count(Instance *inst, const char *fn, size_t nvr, size_t nValues) {
@@ -107,48 +77,6 @@ static int wrong_count(Instance *inst, const char *fn, size_t nvr, size_t nValue
             "%s: %lu values for %lu value references; %s has no array variables", fn, (unsigned long)nValues,
             (unsigned long)nvr, MODEL_IDENTIFIER_STR);
     return 1;
-}
-
-static void reset_data(Instance *inst) {
-    int k;
-    memset(&inst->d, 0, sizeof inst->d);
-    for (k = 0; k < N_REAL; k++) inst->d.r[k] = REAL_START[k];
-    for (k = 0; k < N_INTEGER; k++) inst->d.i[k] = INTEGER_START[k];
-    for (k = 0; k < N_BOOLEAN; k++) inst->d.b[k] = BOOLEAN_START[k] ? fmi2True : fmi2False;
-    inst->init_dirty = 1;
-}
-
-/* In Initialization Mode the outputs follow from the parameters: recompute them when a
- * value was set since the last model_initialize. */
-static int refresh_outputs(Instance *inst) {
-    if (inst->state != ST_INITIALIZATION || !inst->init_dirty) return 0;
-    if (model_initialize(inst) != 0) return 1;
-    inst->init_dirty = 0;
-    return 0;
-}
-
-static int may_set(Instance *inst, const char *fn, int kind, const char *name) {
-    if (kind == KIND_OUTPUT || kind == KIND_LOCAL) {
-        fmu_log(inst, fmi2Error, "logStatusError", "%s: %s is not an input or parameter and cannot be set", fn, name);
-        return 0;
-    }
-    if (kind == KIND_FIXED && inst->state != ST_INSTANTIATED && inst->state != ST_INITIALIZATION) {
-        fmu_log(inst, fmi2Error, "logStatusError",
-                "%s: fixed parameter %s can only be set before fmi3ExitInitializationMode", fn, name);
-        return 0;
-    }
-    return 1;
-}
-
-/* Index into d.i / d.b of an Integer / Boolean value reference, or -1. */
-static long int_index(fmi3ValueReference vr) {
-    long idx = (long)vr - (long)VR_INTEGER_BASE;
-    return idx >= 0 && idx < (long)N_INTEGER ? idx : -1;
-}
-
-static long bool_index(fmi3ValueReference vr) {
-    long idx = (long)vr - (long)VR_BOOLEAN_BASE;
-    return idx >= 0 && idx < (long)N_BOOLEAN ? idx : -1;
 }
 
 static fmi3Status not_provided(fmi3Instance instance, const char *fn, const char *what) {
@@ -270,14 +198,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     Instance *inst = (Instance *)instance;
     if (wrong_state(inst, "fmi3ExitInitializationMode", IN_INIT)) return fmi3Error;
-    if (model_initialize(inst) != 0) {
-        fmu_log(inst, fmi2Error, "logStatusError", "initialization failed: see the messages above");
-        inst->state = ST_ERROR;
-        return fmi3Error;
-    }
-    inst->init_dirty = 0;
-    inst->state = ST_STEP; /* co-simulation without event mode: straight into Step Mode */
-    return fmi3OK;
+    return exit_initialization(inst) ? fmi3Error : fmi3OK;
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
@@ -549,9 +470,7 @@ fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi3SetFMUState: null state");
         return fmi3Error;
     }
-    memcpy(&inst->d, FMUState, sizeof(ModelData));
-    if (inst->state == ST_TERMINATED || inst->state == ST_ERROR) inst->state = ST_STEP;
-    inst->init_dirty = 0;
+    restore_state(inst, FMUState);
     return fmi3OK;
 }
 
@@ -761,7 +680,6 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
     Instance *inst = (Instance *)instance;
     const double t = currentCommunicationPoint, h = communicationStepSize;
-    int k;
     (void)noSetFMUStatePriorToCurrentPoint;
     /* the model never requests an event, the end of the simulation or an early return */
     if (eventHandlingNeeded) *eventHandlingNeeded = fmi3False;
@@ -773,21 +691,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
         fmu_log(inst, fmi2Error, "logStatusError", "fmi3DoStep: invalid step from t=%g with size %g", t, h);
         return fmi3Error;
     }
-    if (fabs(t - inst->d.time) > 1e-9 * (1.0 + fabs(inst->d.time)))
-        fmu_log(inst, fmi2OK, "logAll", "fmi3DoStep at t=%.9g while the FMU is at t=%.9g", t, inst->d.time);
-    if (model_do_step(inst, t, h) != 0) {
-        inst->state = ST_ERROR;
-        return fmi3Error;
-    }
-    for (k = 0; k < N_REAL; k++) {
-        if (!isfinite(inst->d.r[k])) {
-            fmu_log(inst, fmi2Error, "logStatusError", "t=%.6f: %s became %g; the model diverged", t + h,
-                    REAL_NAME[k], inst->d.r[k]);
-            inst->state = ST_ERROR;
-            return fmi3Error;
-        }
-    }
-    inst->d.time = t + h;
+    if (step_model(inst, "fmi3DoStep", t, h)) return fmi3Error;
     if (lastSuccessfulTime) *lastSuccessfulTime = inst->d.time;
     return fmi3OK;
 }
