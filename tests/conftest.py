@@ -1,6 +1,8 @@
 """Shared pytest fixtures of the rtcosim test-suite."""
 from __future__ import annotations
 
+import contextlib
+import subprocess
 import sys
 from pathlib import Path
 
@@ -14,6 +16,30 @@ TEST_FMU_DIR = REPO_ROOT / "build" / "test-fmus"
 #: Shared test data (data/teimorbit, fmus/quarter_truck) beside the project root, where CI puts it;
 #: the tests that need it skip when it is absent, and only then.
 SHARED = REPO_ROOT.parent / "shared"
+
+
+@contextlib.contextmanager
+def live_system(system, *, stop_timeout: float = 20):
+    """``(name, Database)`` of ``system`` (an .ssd/.ssp path) running in real time until stopped,
+    in a ``rtcosim run`` child process of a unique name (tests.test_run_control._start). On
+    leaving, the run is stopped (killed when it has not ended ``stop_timeout`` s later) and the
+    database closed. For the module fixtures that share one live system among their tests."""
+    import rtdb
+    from tests.test_run_control import _start
+
+    proc, db, name = _start(system, "--stop-time", "none", "--realtime")
+    try:
+        yield name, db
+    finally:
+        try:
+            db.stop()
+        except rtdb.RtdbError:
+            pass  # it has ended already
+        try:
+            proc.wait(timeout=stop_timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        db.close()
 
 
 @pytest.fixture(scope="session")

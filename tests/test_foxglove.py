@@ -26,7 +26,7 @@ import time
 
 import pytest
 
-import rtdb
+from tests.conftest import live_system
 from tests.test_cli import component, run_name, write_ssd
 from tests.test_run_control import _start, _wait
 
@@ -48,17 +48,8 @@ def _system_file(folder, test_fmus, name="foxsys", stop=1.0):
 def live(tmp_path_factory, test_fmus):
     """(name, Database) of a system running until stopped, in real time."""
     ssd = _system_file(tmp_path_factory.mktemp("fox-system"), test_fmus)
-    proc, db, name = _start(ssd, "--stop-time", "none", "--realtime")
-    yield name, db
-    try:
-        db.stop()
-    except rtdb.RtdbError:
-        pass
-    try:
-        proc.wait(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-    db.close()
+    with live_system(ssd) as live_run:
+        yield live_run
 
 
 def _read_url(proc, lines: queue.Queue, out: list, prefix="rtcosim foxglove: ws://"):

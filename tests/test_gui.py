@@ -25,8 +25,9 @@ import urllib.request
 import pytest
 
 import rtdb
+from tests.conftest import live_system
 from tests.test_cli import component, write_ssd
-from tests.test_run_control import _start, _wait
+from tests.test_run_control import _wait
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
@@ -47,17 +48,8 @@ def _system_file(folder, test_fmus, name="guisys"):
 def live(tmp_path_factory, test_fmus):
     """(name, Database) of a system running until stopped, in real time."""
     ssd = _system_file(tmp_path_factory.mktemp("gui-system"), test_fmus)
-    proc, db, name = _start(ssd, "--stop-time", "none", "--realtime")
-    yield name, db
-    try:
-        db.stop()
-    except rtdb.RtdbError:
-        pass
-    try:
-        proc.wait(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-    db.close()
+    with live_system(ssd) as live_run:
+        yield live_run
 
 
 class Gui:

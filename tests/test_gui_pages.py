@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 import math
 import os
-import subprocess
 import time
 from pathlib import Path
 
@@ -25,8 +24,9 @@ import pytest
 
 import rtdb
 from io_clients.recording import open_recording
+from tests.conftest import live_system
 from tests.test_gui import Gui, _http, browser, live  # noqa: F401  (fixtures)
-from tests.test_run_control import _start, _wait
+from tests.test_run_control import _wait
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "build" / "gui-screenshots"
@@ -331,17 +331,8 @@ def vehicle(tmp_path_factory):
 
     build_tree(ROOT)
     ssp = ROOT / "ssp_configs" / "vehicle.ssp"
-    proc, db, name = _start(ssp, "--stop-time", "none", "--realtime")
-    yield name, db
-    try:
-        db.stop()
-    except rtdb.RtdbError:
-        pass
-    try:
-        proc.wait(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-    db.close()
+    with live_system(ssp, stop_timeout=30) as live_run:
+        yield live_run
 
 
 @pytest.fixture(scope="module")

@@ -135,6 +135,25 @@ class Opened:
     def step(self, t, h):
         return self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
 
+    # FMU state, by fmpy's names of the FMI 2 (get/set/freeFMUstate) or FMI 3 (...FMUState) call
+    def _state_call(self, fmi2_name, fmi3_name, *args):
+        return getattr(self.fmu, fmi2_name if self.md.fmiVersion == "2.0" else fmi3_name)(*args)
+
+    def get_state(self):
+        return self._state_call("getFMUstate", "getFMUState")
+
+    def set_state(self, state):
+        self._state_call("setFMUstate", "setFMUState", state)
+
+    def free_state(self, state):
+        self._state_call("freeFMUstate", "freeFMUState", state)
+
+    def serialize_state(self, state) -> bytes:
+        return self._state_call("serializeFMUstate", "serializeFMUState", state)
+
+    def deserialize_state(self, blob):
+        return self._state_call("deSerializeFMUstate", "deserializeFMUState", blob)
+
     def free(self):
         if not self.freed:
             self.freed = True
@@ -298,28 +317,18 @@ def test_integrator_fmu_state_restore_and_serialization(open_fmu, name):
     o.start()
     o.set("u", 1.0)
     o.step(0.0, 0.5)
-    state = o.fmu.getFMUState() if name == "Integrator3" else o.fmu.getFMUstate()
+    state = o.get_state()
     o.step(0.5, 0.5)
     assert o.get("x") == 1.0
-    if name == "Integrator3":
-        blob = o.fmu.serializeFMUState(state)
-        o.fmu.setFMUState(state)
-        o.fmu.freeFMUState(state)
-    else:
-        blob = o.fmu.serializeFMUstate(state)
-        o.fmu.setFMUstate(state)
-        o.fmu.freeFMUstate(state)
+    blob = o.serialize_state(state)
+    o.set_state(state)
+    o.free_state(state)
     assert o.get("x") == 0.5 and o.get("time") == 0.5
     o.step(0.5, 0.25)  # time was restored: the step from 0.5 is accepted
     assert o.get("x") == 0.75
-    if name == "Integrator3":
-        restored = o.fmu.deserializeFMUState(blob)
-        o.fmu.setFMUState(restored)
-        o.fmu.freeFMUState(restored)
-    else:
-        restored = o.fmu.deSerializeFMUstate(blob)
-        o.fmu.setFMUstate(restored)
-        o.fmu.freeFMUstate(restored)
+    restored = o.deserialize_state(blob)
+    o.set_state(restored)
+    o.free_state(restored)
     assert o.get("x") == 0.5 and o.get("time") == 0.5
 
 
