@@ -1,7 +1,7 @@
 """Regenerate the files that follow from the FMU specs (fmus/<name>/spec.py):
 
-* each FMU's modelDescription.xml, sources/model_vars.h and the variable tables of its
-  README.md (FMI 2.0, fmus/common/fmigen.py);
+* each FMU's modelDescription.xml and the variable tables of its README.md (FMI 2.0,
+  fmus/common/fmigen.py; its sources' model_vars.h is made at build time, see build.json);
 * its FMI 3.0 build fmus/<name>_fmi3/: modelDescription.xml (FMI 3.0 co-simulation, the
   same variables), build.json (the same model sources with fmus/common/fmi3_cs.c) and a
   README.md;
@@ -15,7 +15,7 @@
 """
 from __future__ import annotations
 
-import importlib.util
+import json
 import sys
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -31,10 +31,7 @@ SSV = {"chassis", "powertrain", "brake", "steering", "driver", "track", "esc"}
 
 
 def load_spec(name: str):
-    spec = importlib.util.spec_from_file_location(f"rtcosim_spec_{name}", HERE / name / "spec.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return fmigen.load_spec(HERE / name / "spec.py")
 
 
 # ---------------------------------------------------------------- the vehicle system (SSP 1.0)
@@ -316,13 +313,23 @@ def fmi3_model_description_xml(model_identifier: str, description: str, variable
     return "\n".join(out) + "\n"
 
 
+def build_json(name: str, fmi_layer: str, folder: str = ".") -> str:
+    """build.json of an FMU built from fmus/<name>/sources with the layer common/<fmi_layer>,
+    seen from fmus/<folder>/; model_vars.h is generated from the spec at build time."""
+    sources = "sources" if folder == name else f"../{name}/sources"
+    lines = ["{", f'  "sources": ["{sources}/*.c", "../common/{fmi_layer}"],']
+    if folder != name:
+        lines.append(f'  "include_dirs": ["{sources}", "../common"],')
+    else:
+        lines.append('  "include_dirs": ["../common"],')
+    generate = [{"file": "model_vars.h", "command": ["python", "../common/fmigen.py", "vars-header",
+                                                     f"../{name}/spec.py"]}]
+    lines += ['  "libraries": ["m"],', f'  "generate": {json.dumps(generate)}', "}"]
+    return "\n".join(lines) + "\n"
+
+
 def fmi3_build_json(name: str) -> str:
-    return "\n".join([
-        "{",
-        f'  "sources": ["../{name}/sources/*.c", "../common/fmi3_cs.c"],',
-        f'  "include_dirs": ["../{name}/sources", "../common"],',
-        '  "libraries": ["m"]',
-        "}"]) + "\n"
+    return build_json(name, "fmi3_cs.c", f"{name}{FMI3_SUFFIX}")
 
 
 def fmi3_readme(name: str, description: str, variables: list, token: str) -> str:
@@ -388,6 +395,7 @@ def expected_files() -> dict[Path, str]:
         fmi3_dir = HERE / f"{name}{FMI3_SUFFIX}"
         files[fmi3_dir / "modelDescription.xml"] = fmi3_model_description_xml(name, mod.DESCRIPTION, variables,
                                                                               token, mod.STEP)
+        files[spec_path.parent / "build.json"] = build_json(name, "fmi2_cs.c", name)
         files[fmi3_dir / "build.json"] = fmi3_build_json(name)
         files[fmi3_dir / "README.md"] = fmi3_readme(name, mod.DESCRIPTION, variables, token)
     if set(RATES) <= set(specs):

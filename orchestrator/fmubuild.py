@@ -2,7 +2,11 @@
 
 A source folder holds ``modelDescription.xml`` and ``sources/*.c``. An optional
 ``build.json`` beside them adds ``{"sources": [globs relative to the folder],
-"include_dirs": [...], "libraries": ["m"]}`` for code shared between FMUs. The FMI
+"include_dirs": [...], "libraries": ["m"], "generate": [...]}`` for code shared between FMUs.
+Each ``generate`` entry, ``{"file": "model_vars.h", "command": ["python", "gen.py", ...]}``, is a
+header made at build time: the command runs in the source folder (``python`` is this
+interpreter) and its standard output is the header, found by ``#include "model_vars.h"``
+and packed into the archive's ``sources/`` (so nothing generated is committed). The FMI
 headers come from fmpy (``fmpy/c-code``). The result is a standard .fmu archive with
 the binary for this platform (``linux64`` for FMI 2.0, ``x86_64-linux`` for FMI 3.0)
 and the sources, as a supplier would deliver it.
@@ -67,14 +71,39 @@ def _read_identity(md_path: Path) -> tuple[str, str]:
 
 
 def _build_options(src_dir: Path) -> dict:
-    opts = {"sources": ["sources/*.c"], "include_dirs": [], "libraries": ["m"]}
+    opts = {"sources": ["sources/*.c"], "include_dirs": [], "libraries": ["m"], "generate": []}
     bj = src_dir / "build.json"
     if bj.exists():
         try:
             opts.update(json.loads(bj.read_text()))
         except ValueError as exc:
             raise BuildError(f"{bj}: not valid JSON ({exc})") from None
+    generate = opts["generate"]
+    if not isinstance(generate, list) or not all(
+            isinstance(g, dict) and set(g) == {"file", "command"} and isinstance(g["file"], str)
+            and g["file"] == Path(g["file"]).name and g["file"].endswith(".h")
+            and isinstance(g["command"], list) and g["command"] and all(isinstance(a, str) for a in g["command"])
+            for g in generate):
+        raise BuildError(f'{bj}: "generate" must be a list of {{"file": "NAME.h", "command": ["program", ...]}} '
+                         "(a bare header name and the command that prints it)")
     return opts
+
+
+def _generated_headers(src_dir: Path, generate: list[dict]) -> dict[str, bytes]:
+    """``{file: text}`` of the build.json's generated headers: each command's standard output."""
+    headers = {}
+    for g in generate:
+        cmd = [sys.executable if a == "python" else a for a in g["command"][:1]] + g["command"][1:]
+        what = f"{src_dir / 'build.json'}: generating {g['file']} with {' '.join(g['command'])}"
+        try:
+            proc = subprocess.run(cmd, cwd=src_dir, capture_output=True, timeout=120, check=False)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise BuildError(f"{what} failed: {exc}") from None
+        if proc.returncode != 0:
+            err = proc.stderr.decode(errors="replace").strip().splitlines()
+            raise BuildError(f"{what} failed (exit {proc.returncode}): {err[-1] if err else 'no message'}")
+        headers[g["file"]] = proc.stdout
+    return headers
 
 
 def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force: bool = False,
@@ -95,10 +124,20 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
     include_dirs = [src_dir / "sources", fmi_headers_dir()] + [
         (src_dir / d).resolve() for d in opts["include_dirs"]]
 
+    generated = _generated_headers(src_dir, opts["generate"])
+    for name in generated:
+        stale = next((d / name for d in include_dirs if (d / name).exists()), None)
+        if stale is not None:
+            raise BuildError(f"{stale}: {name} is generated at build time ({src_dir / 'build.json'}); "
+                             "delete this copy")
+
     digest = hashlib.sha256()
     for p in [md_path, *sources, *sorted(h for d in include_dirs if d.is_dir() for h in d.glob("*.h"))]:
         digest.update(str(p.name).encode())
         digest.update(p.read_bytes())
+    for name, text in sorted(generated.items()):
+        digest.update(name.encode())
+        digest.update(text)
     digest.update(json.dumps([opts, list(cflags)]).encode())
     build_hash = digest.hexdigest()
     if not force and out_path.exists():
@@ -112,8 +151,12 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
     out_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="rtcosim-build-") as tmp:
         so_path = Path(tmp) / f"{model_id}.so"
+        generated_dir = Path(tmp) / "generated"
+        generated_dir.mkdir()
+        for name, text in generated.items():
+            (generated_dir / name).write_bytes(text)
         cmd = ["gcc", "-shared", "-fPIC", "-std=c99", "-Wall", *cflags,
-               *[f"-I{d}" for d in include_dirs], "-o", str(so_path),
+               *[f"-I{d}" for d in [generated_dir, *include_dirs]], "-o", str(so_path),
                *map(str, sources), *[f"-l{lib}" for lib in opts["libraries"]]]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -134,6 +177,8 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
             for d in [include_dirs[0], *include_dirs[2:]]:
                 for h in sorted(d.glob("*.h")) if d.is_dir() else []:
                     zf.write(h, f"sources/{h.name}")
+            for name, text in sorted(generated.items()):
+                zf.writestr(f"sources/{name}", text)
             for extra in ("README.md",):
                 if (src_dir / extra).exists():
                     zf.write(src_dir / extra, f"documentation/{extra}")

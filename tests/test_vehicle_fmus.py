@@ -265,7 +265,7 @@ def test_every_fmu_validates(fmus):
 
 
 def test_generated_interface_files_are_current():
-    """modelDescription.xml, model_vars.h, README tables, .ssv and .ssd are what the specs make."""
+    """modelDescription.xml, build.json, README tables, .ssv and .ssd are what the specs make."""
     import importlib.util
 
     s = importlib.util.spec_from_file_location("rtcosim_fmus_generate", FMU_SRC / "generate.py")
@@ -274,6 +274,27 @@ def test_generated_interface_files_are_current():
     stale = [str(p.relative_to(ROOT)) for p, text in gen.expected_files().items()
              if not p.exists() or p.read_text() != text]
     assert stale == [], "run python fmus/generate.py"
+
+
+def test_the_build_generates_model_vars_h_with_the_value_references_of_the_model_description(fmus):
+    """model_vars.h is made from the spec at build time (never committed) and packed into the FMU's
+    sources/: every R_/I_/B_ index plus its base is the variable's valueReference in the XML."""
+    import re
+
+    for name, path in fmus.items():
+        assert not (FMU_SRC / name / "sources" / "model_vars.h").exists(), "generated at build time only"
+        with zipfile.ZipFile(path) as zf:
+            header = zf.read("sources/model_vars.h").decode()
+        md = read_model_description(path)
+        base = {"R": 0, "I": int(re.search(r"#define VR_INTEGER_BASE (\d+)", header)[1]),
+                "B": int(re.search(r"#define VR_BOOLEAN_BASE (\d+)", header)[1])}
+        kind = {"Real": "R", "Integer": "I", "Boolean": "B"}
+        macros = {(m[1], m[2]): int(m[3]) for m in re.finditer(r"#define ([RIB])_(\w+) (\d+) ", header)}
+        assert len(macros) == len(md.modelVariables), name
+        for v in md.modelVariables:
+            k = kind[v.type]
+            assert base[k] + macros[(k, v.name)] == v.valueReference, (name, v.name)
+        assert f'#define MODEL_GUID "{md.guid}"' in header, name
 
 
 def test_tyre_parameters_equal_the_tir_file(fmus):

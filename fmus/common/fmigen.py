@@ -1,25 +1,27 @@
 """Generate an FMU's interface files from one Python variable list.
 
-Each ``fmus/<name>/spec.py`` lists its variables with the helpers below and calls
-:func:`write_interface`, which writes
+Each ``fmus/<name>/spec.py`` lists its variables with the helpers below. From it come
 
 * ``modelDescription.xml`` (FMI 2.0 co-simulation, ModelStructure derived from the
   causalities: every output is computed from the model state at the end of a step,
-  so outputs have no direct feedthrough, ``dependencies=""``), and
-* ``sources/model_vars.h``: value-reference macros (``R_<name>``, ``I_<name>``,
-  ``B_<name>``), start values and causality classes for the generic FMI 2.0 layer
-  in ``fmus/common/fmi2_cs.c``.
-
-Run ``python fmus/generate.py`` after editing a spec; the test suite checks that
-the committed files are what the specs generate.
+  so outputs have no direct feedthrough, ``dependencies=""``), written by
+  ``python fmus/generate.py`` (or the spec's :func:`write_interface`) and committed; the
+  test suite checks that the committed files are what the specs generate;
+* ``model_vars.h``: value-reference macros (``R_<name>``, ``I_<name>``, ``B_<name>``),
+  start values and causality classes for the FMI layers in ``fmus/common/``. It is made
+  at build time, never committed: each FMU's ``build.json`` runs
+  ``python ../common/fmigen.py vars-header ../<name>/spec.py`` (see
+  ``orchestrator.fmubuild``), which prints it.
 
 Value references are unique over all types: Reals 0..NR-1, Integers from NR,
 Booleans from NR+NI.
 """
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
+import sys
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -283,12 +285,27 @@ def make_guid(model_identifier: str, variables: list[Var]) -> str:
 
 def render(model_identifier: str, description: str, variables: list[Var],
            step_size: float) -> dict[str, str]:
-    """File contents (relative path -> text) for one FMU folder."""
+    """The committed file contents (relative path -> text) for one FMU folder."""
     guid = make_guid(model_identifier, variables)
     return {
         "modelDescription.xml": model_description_xml(model_identifier, description, variables, guid, step_size),
-        "sources/model_vars.h": vars_header(model_identifier, variables, guid),
     }
+
+
+def load_spec(path: str | Path, module_name: str | None = None):
+    """The module of a ``fmus/<name>/spec.py`` (its own, not on ``sys.modules``)."""
+    path = Path(path).resolve()
+    spec = importlib.util.spec_from_file_location(module_name or f"rtcosim_spec_{path.parent.name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def spec_vars_header(spec_path: str | Path) -> str:
+    """``model_vars.h`` of the FMU whose spec is ``spec_path`` (its folder names the FMU)."""
+    name = Path(spec_path).resolve().parent.name
+    variables = load_spec(spec_path).variables()
+    return vars_header(name, variables, make_guid(name, variables))
 
 
 def write_interface(folder: str | Path, model_identifier: str, description: str,
@@ -361,3 +378,23 @@ def read_tir(path: str | Path, *, with_comments: bool = False) -> dict:
                 v = val
         values[key] = (v, section, comment.strip()) if with_comments else v
     return values
+
+
+def main(argv: list[str]) -> int:
+    """``fmigen.py vars-header SPEC.py``: print the spec's model_vars.h (a build step)."""
+    if len(argv) != 2 or argv[0] != "vars-header":
+        print("usage: fmigen.py vars-header fmus/<name>/spec.py", file=sys.stderr)
+        return 2
+    if not Path(argv[1]).is_file():
+        print(f"{argv[1]}: no such spec file; name an fmus/<name>/spec.py", file=sys.stderr)
+        return 2
+    sys.stdout.write(spec_vars_header(argv[1]))
+    return 0
+
+
+if __name__ == "__main__":
+    # the specs import this file as ``fmigen``: run that module's main, so there is one copy
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import fmigen
+
+    sys.exit(fmigen.main(sys.argv[1:]))
