@@ -578,21 +578,6 @@ def test_faulty_y_follows_u_and_mode_0_never_fails(test_fmus):
     assert r["time"][-1] == 2.0 and np.all(r["y"] == 7.0)
 
 
-def test_faulty_mode_2_is_a_plain_discard(open_fmu):
-    o = open_fmu("Faulty")
-    o.set("mode", 2)
-    o.set("fail_at", 0.2)
-    o.start()
-    o.step(0.0, 0.2)
-    with pytest.raises(FMICallException) as exc:
-        o.step(0.2, 0.2)
-    assert exc.value.status == DISCARD
-    assert o.fmu.getBooleanStatus(fmi2Terminated) is False
-    assert o.fmu.getRealStatus(fmi2LastSuccessfulTime) == 0.2
-    assert o.get("time") == 0.2
-    o.fmu.terminate()
-
-
 def test_faulty_mode_3_is_fatal(open_fmu):
     o = open_fmu("Faulty")
     o.set("mode", 3)
@@ -604,24 +589,32 @@ def test_faulty_mode_3_is_fatal(open_fmu):
     assert o.messages[-1][:2] == (FATAL, "logStatusFatal")
 
 
-def test_faulty_mode_4_requests_termination(test_fmus, open_fmu):
-    # fmpy's master ends the run at fmi2LastSuccessfulTime when fmi2Terminated is true
-    r = simulate(test_fmus["Faulty"], start_values={"mode": 4, "fail_at": 0.5, "u": 3.0},
-                     stop_time=1.0, output_interval=0.1)
-    assert r["time"][-1] == pytest.approx(0.5)
+@pytest.mark.parametrize("mode,terminated", [(2, False), (4, True)], ids=["2-plain-discard", "4-terminate"])
+def test_faulty_discard_modes_keep_the_last_successful_time(open_fmu, mode, terminated):
+    """Mode 2 discards the step (the master may go on), mode 4 discards it and asks to end the
+    run: fmi2Terminated tells them apart; neither computed anything past fail_at."""
     o = open_fmu("Faulty")
-    o.set("mode", 4)
+    o.set("mode", mode)
     o.set("fail_at", 0.3)
     o.start()
     o.step(0.0, 0.3)
     with pytest.raises(FMICallException) as exc:
         o.step(0.3, 0.1)
     assert exc.value.status == DISCARD
-    assert o.fmu.getBooleanStatus(fmi2Terminated) is True
+    assert o.fmu.getBooleanStatus(fmi2Terminated) is terminated
     assert o.fmu.getRealStatus(fmi2LastSuccessfulTime) == 0.3
-    with pytest.raises(FMICallException):
-        o.step(0.3, 0.1)  # termination was asked for: no more steps
+    assert o.get("time") == 0.3
+    if terminated:
+        with pytest.raises(FMICallException):
+            o.step(0.3, 0.1)  # termination was asked for: no more steps
     o.fmu.terminate()
+
+
+def test_faulty_mode_4_ends_fmpys_run_at_the_last_successful_time(test_fmus):
+    # fmpy's master ends the run at fmi2LastSuccessfulTime when fmi2Terminated is true
+    r = simulate(test_fmus["Faulty"], start_values={"mode": 4, "fail_at": 0.5, "u": 3.0},
+                     stop_time=1.0, output_interval=0.1)
+    assert r["time"][-1] == pytest.approx(0.5)
 
 
 def raw_step3(o, t, h):
