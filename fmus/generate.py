@@ -268,22 +268,8 @@ def fmi3_model_description_xml(model_identifier: str, description: str, variable
            ' maxOutputDerivativeOrder="0" providesIntermediateUpdate="false" mightReturnEarlyFromDoStep="false"'
            ' canReturnEarlyAfterIntermediateUpdate="false" hasEventMode="false"'
            ' providesEvaluateDiscreteStates="false"/>',
-           '  <UnitDefinitions>']
-    for u in units:
-        spec = fmigen.UNITS[u]
-        attrs = " ".join(f'{b}="{e}"' for b, e in zip(fmigen._BASE, spec[:8]) if e)
-        if spec[8] != 1.0:
-            attrs += f' factor="{spec[8]!r}"'
-        if spec[9] != 0.0:
-            attrs += f' offset="{spec[9]!r}"'
-        out.append(f'    <Unit name="{u}"><BaseUnit {attrs}/></Unit>')
-    out += ['  </UnitDefinitions>',
-            '  <LogCategories>',
-            '    <Category name="logStatusWarning" description="warnings"/>',
-            '    <Category name="logStatusError" description="errors, e.g. invalid parameters"/>',
-            '    <Category name="logEvents" description="discrete events (gear shifts, ABS state changes)"/>',
-            '    <Category name="logAll" description="everything"/>',
-            '  </LogCategories>',
+           '  <UnitDefinitions>', *fmigen.unit_xml_lines(units), '  </UnitDefinitions>']
+    out += [*fmigen.LOG_CATEGORIES_XML,
             f'  <DefaultExperiment startTime="0.0" stopTime="{stop_time!r}" stepSize="{step_size!r}"/>',
             '  <ModelVariables>',
             f'    <Float64 name="time" valueReference="{vr_time}" causality="independent" variability="continuous"'

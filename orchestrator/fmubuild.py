@@ -13,8 +13,9 @@ and the sources, as a supplier would deliver it.
 
 Builds are incremental: an FMU is rebuilt only when a source, the model description
 or the build options changed (a content hash is stored inside the archive's folder
-name-neutral ``sources/.buildhash`` entry). Writes go to a temporary file that is
-renamed into place, so a failed or concurrent build never leaves a half-written FMU.
+name-neutral ``sources/.buildhash`` entry). Writes go through ``orchestrator.outputs``
+(a temporary file renamed into place), so a failed or concurrent build never leaves a
+half-written FMU or SSP archive.
 """
 from __future__ import annotations
 
@@ -23,7 +24,6 @@ import hashlib
 import json
 import os
 import platform
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -33,6 +33,7 @@ from pathlib import Path
 from lxml import etree
 
 from orchestrator.errors import BuildError
+from orchestrator.outputs import AtomicOutput, write_atomic
 
 __all__ = ["build_fmu", "fmi_headers_dir", "platform_folder"]
 
@@ -183,15 +184,7 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
                 if (src_dir / extra).exists():
                     zf.write(src_dir / extra, f"documentation/{extra}")
             zf.writestr("sources/.buildhash", build_hash)
-        # Rename into place: readers never see a half-written archive.
-        fd, staged = tempfile.mkstemp(dir=out_path.parent, suffix=".fmu.part")
-        os.close(fd)
-        try:
-            shutil.copyfile(tmp_fmu, staged)
-            os.replace(staged, out_path)
-        finally:
-            if os.path.exists(staged):
-                os.unlink(staged)
+        write_atomic(out_path, tmp_fmu.read_bytes(), what="FMU")  # readers never see half an archive
     return out_path
 
 
@@ -208,23 +201,17 @@ def build_ssp_archive(ssd_dir: str | os.PathLike, fmu_dir: str | os.PathLike, ou
         raise BuildError(f"{ssd_dir}: no SystemStructure.ssd to pack")
     root = etree.parse(str(ssd)).getroot()
     wanted = sorted({el.get("source") for el in root.iter() if (el.get("source") or "").endswith(".fmu")})
-    fd, staged = tempfile.mkstemp(dir=out_path.parent, suffix=".ssp.part")
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(staged, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(ssd_dir.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(ssd_dir).as_posix())
-            for source in wanted:
-                fmu = fmu_dir / Path(source).name
-                if not fmu.exists():
-                    raise BuildError(f"{ssd}: component source {source} has no built FMU {fmu}; "
-                                     f"add fmus/{Path(source).stem}/")
-                zf.write(fmu, source)
-        os.replace(staged, out_path)
-    finally:
-        if os.path.exists(staged):
-            os.unlink(staged)
+    with (AtomicOutput(out_path, what="SSP archive", binary=True) as staged,
+          zipfile.ZipFile(staged.close_temp(), "w", zipfile.ZIP_DEFLATED) as zf):
+        for path in sorted(ssd_dir.rglob("*")):
+            if path.is_file():
+                zf.write(path, path.relative_to(ssd_dir).as_posix())
+        for source in wanted:
+            fmu = fmu_dir / Path(source).name
+            if not fmu.exists():
+                raise BuildError(f"{ssd}: component source {source} has no built FMU {fmu}; "
+                                 f"add fmus/{Path(source).stem}/")
+            zf.write(fmu, source)
     return out_path
 
 

@@ -42,6 +42,21 @@ def live_system(system, *, stop_timeout: float = 20):
         db.close()
 
 
+def end_child(proc: subprocess.Popen, *, timeout: float = 10) -> str:
+    """End a client child process (``rtcosim gui``, ``foxglove``, ...) started with stderr
+    piped: SIGTERM, SIGKILL when it has not ended after ``timeout`` s. Returns its stderr,
+    which must hold no traceback."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    err = proc.stderr.read()
+    assert "Traceback" not in err, err
+    return err
+
+
 @pytest.fixture(scope="session")
 def test_fmus() -> dict[str, Path]:
     """The project's own test FMUs (tests/fmus/<Name>/), built into build/test-fmus/:

@@ -47,13 +47,19 @@ def component(name, source, *, rate=None, params=None):
     if rate:
         ann = (f'<ssd:Annotations><ssc:Annotation type="org.rtcosim"><rt:Component xmlns:rt="urn:rtcosim:ssp:1" '
                f'rate="{rate}"/></ssc:Annotation></ssd:Annotations>')
-    pb = ""
-    if params:
-        ps = "".join(f'<ssv:Parameter name="{k}"><ssv:Real value="{v}"/></ssv:Parameter>' for k, v in params.items())
-        pb = (f'<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" '
-              f'name="p"><ssv:Parameters>{ps}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
-              f'</ssd:ParameterBinding></ssd:ParameterBindings>')
+    pb = parameter_bindings(params)
     return f'      <ssd:Component name="{name}" source="{source}">{conns}{pb}{ann}</ssd:Component>\n'
+
+
+def parameter_bindings(params: dict | None) -> str:
+    """A component's <ssd:ParameterBindings> with one inline parameter set of Real ``params``
+    ({name: value}); "" for none."""
+    if not params:
+        return ""
+    ps = "".join(f'<ssv:Parameter name="{k}"><ssv:Real value="{v}"/></ssv:Parameter>' for k, v in params.items())
+    return (f'<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" '
+            f'name="p"><ssv:Parameters>{ps}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
+            f'</ssd:ParameterBinding></ssd:ParameterBindings>')
 
 
 def write_ssd(folder: Path, name: str, components: list[str], connections: list[tuple], *, h=0.1, stop=1.2) -> Path:

@@ -26,7 +26,7 @@ import time
 
 import pytest
 
-from tests.conftest import live_system
+from tests.conftest import end_child, live_system
 from tests.test_cli import component, run_name, write_ssd
 from tests.test_run_control import _start, _wait
 
@@ -92,15 +92,7 @@ class Fox:
             raise
 
     def close(self) -> str:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-        err = self.proc.stderr.read()
-        assert "Traceback" not in err, err
-        return err
+        return end_child(self.proc)
 
 
 class Client:

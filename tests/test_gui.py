@@ -25,7 +25,7 @@ import urllib.request
 import pytest
 
 import rtdb
-from tests.conftest import live_system
+from tests.conftest import end_child, live_system
 from tests.test_cli import component, write_ssd
 from tests.test_run_control import _wait
 
@@ -80,14 +80,7 @@ class Gui:
                 pass
 
     def close(self):
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-        err = self.proc.stderr.read()
-        assert "Traceback" not in err, err
+        end_child(self.proc)
 
 
 @pytest.fixture(scope="module")
@@ -309,8 +302,10 @@ def browser():
         b.close()
 
 
-@pytest.fixture
-def page(browser, gui, tmp_path):
+def open_page(browser, gui, shots, *, timeout_ms=15000):
+    """``(context, page)``: a new browser context showing ``gui``, once its first snapshot has
+    arrived. ``page.errors`` collects the page's script errors and console errors; dialogs
+    are accepted; ``page.shots`` is the folder for screenshots. The caller closes the context."""
     context = browser.new_context(viewport={"width": 1400, "height": 900})
     pg = context.new_page()
     pg.errors = []
@@ -319,9 +314,15 @@ def page(browser, gui, tmp_path):
     pg.on("console", lambda m: pg.errors.append(m.text)
           if m.type == "error" and "Failed to load resource" not in m.text else None)
     pg.on("dialog", lambda d: d.accept())
-    pg.shots = tmp_path
+    pg.shots = shots
     pg.goto(gui.url)
-    pg.wait_for_function("window.gui && window.gui.snap !== null", timeout=15000)
+    pg.wait_for_function("window.gui && window.gui.snap !== null", timeout=timeout_ms)
+    return context, pg
+
+
+@pytest.fixture
+def page(browser, gui, tmp_path):
+    context, pg = open_page(browser, gui, tmp_path)
     yield pg
     print(f"\nscreenshots: {tmp_path}")
     context.close()

@@ -25,7 +25,7 @@ import pytest
 import rtdb
 from io_clients.recording import open_recording
 from tests.conftest import live_system
-from tests.test_gui import Gui, _http, browser, live  # noqa: F401  (fixtures)
+from tests.test_gui import Gui, _http, browser, live, open_page  # noqa: F401  (fixtures)
 from tests.test_run_control import _wait
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,24 +52,11 @@ def gui(live, folder):
     g.close()
 
 
-def _page(browser, g, shots, errors_ok=False):
-    context = browser.new_context(viewport={"width": 1400, "height": 900})
-    pg = context.new_page()
-    pg.errors = []
-    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
-    pg.on("console", lambda m: pg.errors.append(m.text)
-          if m.type == "error" and "Failed to load resource" not in m.text else None)
-    pg.on("dialog", lambda d: d.accept())
-    pg.shots = shots
-    pg.goto(g.url)
-    pg.wait_for_function("window.gui && window.gui.snap !== null", timeout=20000)
-    return context, pg
-
-
+PAGE_TIMEOUT_MS = 20000  # the first snapshot of a page, on a loaded machine
 @pytest.fixture
 def page(browser, gui, request):
     tmp_path = _shots_folder(request)
-    context, pg = _page(browser, gui, tmp_path)
+    context, pg = open_page(browser, gui, tmp_path, timeout_ms=PAGE_TIMEOUT_MS)
     yield pg
     print(f"\nscreenshots: {tmp_path}")
     context.close()
@@ -206,7 +193,7 @@ def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, fo
 
 
 def test_a_closed_tab_ends_its_recording_with_a_complete_file(browser, live, gui, folder, request):
-    context, pg = _page(browser, gui, _shots_folder(request))
+    context, pg = open_page(browser, gui, _shots_folder(request), timeout_ms=PAGE_TIMEOUT_MS)
     _tab(pg, "recordings")
     pg.fill("#rec-file", "closed-tab")
     pg.click("#rec-start")
@@ -345,7 +332,7 @@ def vgui(vehicle, tmp_path_factory):
 @pytest.fixture
 def vpage(browser, vgui, request):
     tmp_path = _shots_folder(request)
-    context, pg = _page(browser, vgui, tmp_path)
+    context, pg = open_page(browser, vgui, tmp_path, timeout_ms=PAGE_TIMEOUT_MS)
     yield pg
     print(f"\nscreenshots: {tmp_path}")
     context.close()

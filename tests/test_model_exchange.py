@@ -17,7 +17,7 @@ import pytest
 
 from orchestrator.errors import ValidationError
 from orchestrator.plan import build_plan
-from tests.test_cli import SSD_HEAD, SSD_TAIL, read_csv, rtcosim
+from tests.test_cli import SSD_HEAD, SSD_TAIL, parameter_bindings, read_csv, rtcosim
 from tests.test_engine import comp, run_ticks, system
 
 G, E, H0 = 9.81, 0.7, 1.0
@@ -167,12 +167,6 @@ _CONNS = {"Gain.fmu": [("u", "input"), ("y", "output")],
 def _component(name, source, *, params=None, implementation=None, rt=None):
     conns = "".join(f'<ssd:Connector name="{n}" kind="{k}"><ssc:Real/></ssd:Connector>'
                     for n, k in _CONNS[source])
-    pb = ""
-    if params:
-        ps = "".join(f'<ssv:Parameter name="{k}"><ssv:Real value="{v}"/></ssv:Parameter>' for k, v in params.items())
-        pb = (f'<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" '
-              f'name="p"><ssv:Parameters>{ps}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
-              f'</ssd:ParameterBinding></ssd:ParameterBindings>')
     ann = ""
     if rt:
         attrs = " ".join(f'{k}="{v}"' for k, v in rt.items())
@@ -180,7 +174,7 @@ def _component(name, source, *, params=None, implementation=None, rt=None):
                f'{attrs}/></ssc:Annotation></ssd:Annotations>')
     impl = f' implementation="{implementation}"' if implementation else ""
     return (f'      <ssd:Component name="{name}" source="{source}"{impl}><ssd:Connectors>{conns}</ssd:Connectors>'
-            f'{pb}{ann}</ssd:Component>\n')
+            f'{parameter_bindings(params)}{ann}</ssd:Component>\n')
 
 
 def _write(folder, name, comps, connections, *, h=0.1, stop=1.0):

@@ -159,6 +159,33 @@ def assign_value_references(variables: list[Var]) -> dict[str, int]:
     return vrs
 
 
+def unit_xml_lines(units) -> list[str]:
+    """The ``<Unit>`` elements of these unit names, in their order (FMI 2.0 and 3.0 alike)."""
+    lines = []
+    for u in units:
+        if u not in UNITS:
+            raise ValueError(f"unit {u!r} is not in fmigen.UNITS")
+        spec = UNITS[u]
+        attrs = " ".join(f'{b}="{e}"' for b, e in zip(_BASE, spec[:8]) if e)
+        if spec[8] != 1.0:
+            attrs += f' factor="{spec[8]!r}"'
+        if spec[9] != 0.0:
+            attrs += f' offset="{spec[9]!r}"'
+        lines.append(f'    <Unit name="{u}"><BaseUnit {attrs}/></Unit>')
+    return lines
+
+
+#: the log categories of every vehicle FMU (fmu_log's categories), FMI 2.0 and 3.0 alike
+LOG_CATEGORIES_XML = [
+    '  <LogCategories>',
+    '    <Category name="logStatusWarning" description="warnings"/>',
+    '    <Category name="logStatusError" description="errors, e.g. invalid parameters"/>',
+    '    <Category name="logEvents" description="discrete events (gear shifts, ABS state changes)"/>',
+    '    <Category name="logAll" description="everything"/>',
+    '  </LogCategories>',
+]
+
+
 def model_description_xml(model_identifier: str, description: str, variables: list[Var],
                           guid: str, step_size: float, stop_time: float = 10.0) -> str:
     vrs = assign_value_references(variables)
@@ -176,24 +203,8 @@ def model_description_xml(model_identifier: str, description: str, variables: li
            ' canGetAndSetFMUstate="true" canSerializeFMUstate="true"'
            ' providesDirectionalDerivative="false"/>']
     if used_units:
-        out.append('  <UnitDefinitions>')
-        for u in used_units:
-            if u not in UNITS:
-                raise ValueError(f"unit {u!r} is not in fmigen.UNITS")
-            spec = UNITS[u]
-            attrs = " ".join(f'{b}="{e}"' for b, e in zip(_BASE, spec[:8]) if e)
-            if spec[8] != 1.0:
-                attrs += f' factor="{spec[8]!r}"'
-            if spec[9] != 0.0:
-                attrs += f' offset="{spec[9]!r}"'
-            out.append(f'    <Unit name="{u}"><BaseUnit {attrs}/></Unit>')
-        out.append('  </UnitDefinitions>')
-    out += ['  <LogCategories>',
-            '    <Category name="logStatusWarning" description="warnings"/>',
-            '    <Category name="logStatusError" description="errors, e.g. invalid parameters"/>',
-            '    <Category name="logEvents" description="discrete events (gear shifts, ABS state changes)"/>',
-            '    <Category name="logAll" description="everything"/>',
-            '  </LogCategories>',
+        out += ['  <UnitDefinitions>', *unit_xml_lines(used_units), '  </UnitDefinitions>']
+    out += [*LOG_CATEGORIES_XML,
             f'  <DefaultExperiment startTime="0.0" stopTime="{stop_time!r}" stepSize="{step_size!r}"/>',
             '  <ModelVariables>']
     outputs = []
