@@ -84,25 +84,33 @@ def mutate(rnd: random.Random, data: bytes, *, rounds: int | None = None) -> byt
     return bytes(buf)
 
 
+#: an XML prolog declaring the "billion laughs" entities a .. i (i expands to 10^9 characters)
+ENTITY_BOMB = (b'<?xml version="1.0"?><!DOCTYPE l [<!ENTITY a "aaaaaaaaaa">'
+               + b"".join(b'<!ENTITY %s "%s">' % (bytes([98 + k]), (b"&" + bytes([97 + k]) + b";") * 10)
+                          for k in range(8))
+               + b']>')
+
+
+def with_hostile_attribute(rnd: random.Random, seed: bytes) -> bytes:
+    """``seed`` (XML) with one attribute's value replaced by a hostile value, escaped for XML."""
+    attrs = list(re.finditer(rb'="([^"]*)"', seed))
+    m = rnd.choice(attrs)
+    value = hostile_value(rnd).replace("&", "&amp;").replace("<", "&lt;").replace('"', "&quot;")
+    return seed[:m.start(1)] + value.encode("utf-8", "surrogatepass") + seed[m.end(1):]
+
+
 def xml_case(rnd: random.Random, seed: bytes) -> bytes:
     """An SSD: mutated bytes, an attribute replaced by a hostile value, deep nesting, entities."""
     pick = rnd.random()
     if pick < 0.4:
         return mutate(rnd, seed)
     if pick < 0.8:
-        attrs = list(re.finditer(rb'="([^"]*)"', seed))
-        m = rnd.choice(attrs)
-        value = hostile_value(rnd).replace("&", "&amp;").replace("<", "&lt;").replace('"', "&quot;")
-        return seed[:m.start(1)] + value.encode("utf-8", "surrogatepass") + seed[m.end(1):]
+        return with_hostile_attribute(rnd, seed)
     if pick < 0.9:
         depth = rnd.choice([100, 5000, 200000])
         at = seed.index(b"</ssd:Elements>")
         return seed[:at] + b"<ssd:System name='x'>" * depth + seed[at:]
-    lol = (b'<?xml version="1.0"?><!DOCTYPE l [<!ENTITY a "aaaaaaaaaa">'
-           + b"".join(b'<!ENTITY %s "%s">' % (bytes([98 + k]), (b"&" + bytes([97 + k]) + b";") * 10)
-                      for k in range(8))
-           + b']>')
-    return lol + seed[seed.index(b"<ssd:SystemStructureDescription"):].replace(b'name="', b'name="&i;', 1)
+    return ENTITY_BOMB + seed[seed.index(b"<ssd:SystemStructureDescription"):].replace(b'name="', b'name="&i;', 1)
 
 
 def doc_case(rnd: random.Random, seed: bytes) -> bytes:
@@ -112,20 +120,13 @@ def doc_case(rnd: random.Random, seed: bytes) -> bytes:
     if pick < 0.4:
         return mutate(rnd, seed)
     if pick < 0.8:
-        attrs = list(re.finditer(rb'="([^"]*)"', seed))
-        m = rnd.choice(attrs)
-        value = hostile_value(rnd).replace("&", "&amp;").replace("<", "&lt;").replace('"', "&quot;")
-        return seed[:m.start(1)] + value.encode("utf-8", "surrogatepass") + seed[m.end(1):]
+        return with_hostile_attribute(rnd, seed)
     start = seed.index(b"<", seed.index(b"?>") + 2 if b"?>" in seed else 0)  # the root element
     inside = seed.index(b">", start) + 1
     if pick < 0.9:
         depth = rnd.choice([100, 5000, 200000])
         return seed[:inside] + b"<x>" * depth + seed[inside:]
-    lol = (b'<?xml version="1.0"?><!DOCTYPE l [<!ENTITY a "aaaaaaaaaa">'
-           + b"".join(b'<!ENTITY %s "%s">' % (bytes([98 + k]), (b"&" + bytes([97 + k]) + b";") * 10)
-                      for k in range(8))
-           + b']>')
-    return lol + seed[start:inside] + b"&i;" + seed[inside:]
+    return ENTITY_BOMB + seed[start:inside] + b"&i;" + seed[inside:]
 
 
 SSV_SEED = b"""<?xml version="1.0" encoding="UTF-8"?>

@@ -252,14 +252,19 @@ def test_incompatible_units_and_type_mismatch(test_fmus):
     assert "type mismatch" in str(info.value)
 
 
-def test_unit_conversion_and_linear_transformation(test_fmus):
-    # km/h -> m/s is x/3.6 first, then the SSP transformation doubles (2 * 36/3.6 = 20 m/s)
+def _kmh_into_ms(test_fmus, factor, offset, **connection_options):
+    """The plan of a Gain putting out 36 km/h into an Integrator taking m/s, through the SSP
+    linear transformation ``factor * x + offset`` (h = stop = 0.1 s)."""
     g = Component("g", str(test_fmus["Gain"]), connectors=(Connector("y", "output", "Real", "km/h"),),
                   parameters=(ParameterValue("k", "Real", 1.0), ParameterValue("u", "Real", 36.0)))
     i = Component("i", str(test_fmus["Integrator"]), connectors=(Connector("u", "input", "Real", "m/s"),))
-    plan = build_plan(system([g, i], [Connection("g", "y", "i", "u", Transformation("linear", 2.0, 0.0))],
-                             h=0.1, stop=0.1))
-    r = run_ticks(plan)
+    connection = Connection("g", "y", "i", "u", Transformation("linear", factor, offset), **connection_options)
+    return build_plan(system([g, i], [connection], h=0.1, stop=0.1))
+
+
+def test_unit_conversion_and_linear_transformation(test_fmus):
+    # km/h -> m/s is x/3.6 first, then the SSP transformation doubles (2 * 36/3.6 = 20 m/s)
+    r = run_ticks(_kmh_into_ms(test_fmus, 2.0, 0.0))
     assert r["i.u"][0] == pytest.approx(36.0 * 2 / 3.6)  # 20 m/s
     assert r["i.x"][1] == pytest.approx(2.0)  # 20 m/s over 0.1 s
 
@@ -276,15 +281,9 @@ def test_system_inputs_and_outputs(test_fmus):
 
 def test_unit_conversion_comes_before_the_transformation(test_fmus):
     # SSP order: 36 km/h -> 10 m/s, then +1 -> 11 m/s (the other order would give 10.28)
-    g = Component("g", str(test_fmus["Gain"]), connectors=(Connector("y", "output", "Real", "km/h"),),
-                  parameters=(ParameterValue("k", "Real", 1.0), ParameterValue("u", "Real", 36.0)))
-    i = Component("i", str(test_fmus["Integrator"]), connectors=(Connector("u", "input", "Real", "m/s"),))
-    plan = build_plan(system([g, i], [Connection("g", "y", "i", "u", Transformation("linear", 1.0, 1.0))],
-                             h=0.1, stop=0.1))
-    assert run_ticks(plan)["i.u"][0] == pytest.approx(11.0)
-    suppressed = Connection("g", "y", "i", "u", Transformation("linear", 1.0, 1.0), suppress_unit_conversion=True)
-    plan = build_plan(system([g, i], [suppressed], h=0.1, stop=0.1))
-    assert run_ticks(plan)["i.u"][0] == pytest.approx(37.0)
+    assert run_ticks(_kmh_into_ms(test_fmus, 1.0, 1.0))["i.u"][0] == pytest.approx(11.0)
+    suppressed = _kmh_into_ms(test_fmus, 1.0, 1.0, suppress_unit_conversion=True)
+    assert run_ticks(suppressed)["i.u"][0] == pytest.approx(37.0)
 
 
 def test_boolean_and_integer_mapping_transformations(test_fmus):

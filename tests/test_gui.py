@@ -11,6 +11,7 @@ view are kept in each test's tmp folder (the path is printed: ``pytest -s``).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -320,13 +321,21 @@ def open_page(browser, gui, shots, *, timeout_ms=15000):
     return context, pg
 
 
-@pytest.fixture
-def page(browser, gui, tmp_path):
-    context, pg = open_page(browser, gui, tmp_path)
+@contextlib.contextmanager
+def shown_page(browser, gui, shots, *, timeout_ms=15000):
+    """A page fixture's body: the page of ``open_page``; afterwards the context is closed and
+    the page must have had no script or console error."""
+    context, pg = open_page(browser, gui, shots, timeout_ms=timeout_ms)
     yield pg
-    print(f"\nscreenshots: {tmp_path}")
+    print(f"\nscreenshots: {shots}")
     context.close()
     assert not pg.errors, pg.errors
+
+
+@pytest.fixture
+def page(browser, gui, tmp_path):
+    with shown_page(browser, gui, tmp_path) as pg:
+        yield pg
 
 
 def _shot(pg, view, name=None):

@@ -25,7 +25,7 @@ import pytest
 import rtdb
 from io_clients.recording import open_recording
 from tests.conftest import live_system
-from tests.test_gui import Gui, _http, browser, live, open_page  # noqa: F401  (fixtures)
+from tests.test_gui import Gui, _http, browser, live, open_page, shown_page  # noqa: F401  (fixtures)
 from tests.test_run_control import _wait
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,14 +53,12 @@ def gui(live, folder):
 
 
 PAGE_TIMEOUT_MS = 20000  # the first snapshot of a page, on a loaded machine
+
+
 @pytest.fixture
 def page(browser, gui, request):
-    tmp_path = _shots_folder(request)
-    context, pg = open_page(browser, gui, tmp_path, timeout_ms=PAGE_TIMEOUT_MS)
-    yield pg
-    print(f"\nscreenshots: {tmp_path}")
-    context.close()
-    assert not pg.errors, pg.errors
+    with shown_page(browser, gui, _shots_folder(request), timeout_ms=PAGE_TIMEOUT_MS) as pg:
+        yield pg
 
 
 def _tab(pg, view):
@@ -331,12 +329,8 @@ def vgui(vehicle, tmp_path_factory):
 
 @pytest.fixture
 def vpage(browser, vgui, request):
-    tmp_path = _shots_folder(request)
-    context, pg = open_page(browser, vgui, tmp_path, timeout_ms=PAGE_TIMEOUT_MS)
-    yield pg
-    print(f"\nscreenshots: {tmp_path}")
-    context.close()
-    assert not pg.errors, pg.errors
+    with shown_page(browser, vgui, _shots_folder(request), timeout_ms=PAGE_TIMEOUT_MS) as pg:
+        yield pg
 
 
 def _overlap(a, b, pad=0.0):

@@ -305,43 +305,39 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     (void)FMUstate;
     if (!c || !size) return fmi2Error;
-    *size = 2 * sizeof(unsigned int) + sizeof(ModelData);
+    *size = SERIALIZED_STATE_BYTES;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     Instance *inst = (Instance *)c;
-    unsigned int hdr[2] = {SER_MAGIC, (unsigned int)sizeof(ModelData)};
     if (!inst || !FMUstate) return fmi2Error;
-    if (size < sizeof hdr + sizeof(ModelData)) {
+    if (size < SERIALIZED_STATE_BYTES) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi2SerializeFMUstate: buffer too small");
         return fmi2Error;
     }
-    memcpy(serializedState, hdr, sizeof hdr);
-    memcpy(serializedState + sizeof hdr, FMUstate, sizeof(ModelData));
+    serialize_state((unsigned char *)serializedState, SER_MAGIC, FMUstate);
     return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     Instance *inst = (Instance *)c;
-    unsigned int hdr[2];
     ModelData *snap;
     if (!inst || !FMUstate) return fmi2Error;
-    if (size != sizeof hdr + sizeof(ModelData)) {
+    if (size != SERIALIZED_STATE_BYTES) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi2DeSerializeFMUstate: size %lu does not match",
                 (unsigned long)size);
         return fmi2Error;
     }
-    memcpy(hdr, serializedState, sizeof hdr);
-    if (hdr[0] != SER_MAGIC || hdr[1] != sizeof(ModelData)) {
+    if (!is_serialized_state((const unsigned char *)serializedState, SER_MAGIC)) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi2DeSerializeFMUstate: not a state of %s",
                 MODEL_IDENTIFIER_STR);
         return fmi2Error;
     }
     snap = (ModelData *)(*FMUstate ? *FMUstate : fmu_calloc(inst, 1, sizeof(ModelData)));
     if (!snap) return fmi2Error;
-    memcpy(snap, serializedState + sizeof hdr, sizeof(ModelData));
+    deserialize_state((const unsigned char *)serializedState, snap);
     *FMUstate = snap;
     return fmi2OK;
 }

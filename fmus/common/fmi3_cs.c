@@ -484,38 +484,34 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     (void)FMUState;
     if (!instance || !size) return fmi3Error;
-    *size = 2 * sizeof(uint32_t) + sizeof(ModelData);
+    *size = SERIALIZED_STATE_BYTES;
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
     Instance *inst = (Instance *)instance;
-    uint32_t header[2] = {SER3_MAGIC, (uint32_t)sizeof(ModelData)};
     if (!inst || !FMUState || !serializedState) return fmi3Error;
-    if (size < sizeof header + sizeof(ModelData)) {
+    if (size < SERIALIZED_STATE_BYTES) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi3SerializeFMUState: buffer of %lu bytes is too small (%lu)",
-                (unsigned long)size, (unsigned long)(sizeof header + sizeof(ModelData)));
+                (unsigned long)size, (unsigned long)SERIALIZED_STATE_BYTES);
         return fmi3Error;
     }
-    memcpy(serializedState, header, sizeof header);
-    memcpy(serializedState + sizeof header, FMUState, sizeof(ModelData));
+    serialize_state(serializedState, SER3_MAGIC, FMUState);
     return fmi3OK;
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
     Instance *inst = (Instance *)instance;
-    uint32_t header[2];
     ModelData *snap;
     if (!inst || !FMUState || !serializedState) return fmi3Error;
-    if (size != sizeof header + sizeof(ModelData)) {
+    if (size != SERIALIZED_STATE_BYTES) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi3DeserializeFMUState: %lu bytes, a state of %s has %lu",
-                (unsigned long)size, MODEL_IDENTIFIER_STR, (unsigned long)(sizeof header + sizeof(ModelData)));
+                (unsigned long)size, MODEL_IDENTIFIER_STR, (unsigned long)SERIALIZED_STATE_BYTES);
         return fmi3Error;
     }
-    memcpy(header, serializedState, sizeof header);
-    if (header[0] != SER3_MAGIC || header[1] != sizeof(ModelData)) {
+    if (!is_serialized_state(serializedState, SER3_MAGIC)) {
         fmu_log(inst, fmi2Error, "logStatusError", "fmi3DeserializeFMUState: not a state of %s",
                 MODEL_IDENTIFIER_STR);
         return fmi3Error;
@@ -525,7 +521,7 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
         fmu_log(inst, fmi2Error, "logStatusError", "fmi3DeserializeFMUState: out of memory");
         return fmi3Error;
     }
-    memcpy(snap, serializedState + sizeof header, sizeof(ModelData));
+    deserialize_state(serializedState, snap);
     *FMUState = snap;
     return fmi3OK;
 }

@@ -1,7 +1,7 @@
 /* fmu_core.h - what the FMI 2.0 layer (fmi2_cs.c) and the FMI 3.0 layer (fmi3_cs.c) share:
  * the instance's states, the model data's start values, the outputs of Initialization
  * Mode, the causality check of a set, value-reference lookup, leaving Initialization Mode,
- * restoring an FMU state and the step with its divergence guard.
+ * restoring and (de)serializing an FMU state, and the step with its divergence guard.
  *
  * Included by exactly one of those two files in each FMU (so the non-static
  * fmu_check_range/positive of fmi2_cs.h are defined once), after model.h and after it
@@ -12,6 +12,7 @@
 #define RTCOSIM_FMU_CORE_H
 
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #define IN_INST (1 << ST_INSTANTIATED)
@@ -109,6 +110,28 @@ static void restore_state(Instance *inst, const void *snapshot) {
     memcpy(&inst->d, snapshot, sizeof(ModelData));
     if (inst->state == ST_TERMINATED || inst->state == ST_ERROR) inst->state = ST_STEP;
     inst->init_dirty = 0;
+}
+
+/* A serialized FMU state: a header {magic, sizeof(ModelData)} (the magic is the layer's, so a
+ * state of the other FMI version or of another FMU is refused), then the model data's bytes. */
+#define STATE_HEADER_BYTES (2 * sizeof(uint32_t))
+#define SERIALIZED_STATE_BYTES (STATE_HEADER_BYTES + sizeof(ModelData))
+
+static void serialize_state(unsigned char *out, uint32_t magic, const void *snapshot) {
+    uint32_t header[2] = {magic, (uint32_t)sizeof(ModelData)};
+    memcpy(out, header, sizeof header);
+    memcpy(out + sizeof header, snapshot, sizeof(ModelData));
+}
+
+/* Whether `in` (SERIALIZED_STATE_BYTES long) is a state this layer serialized for this FMU. */
+static int is_serialized_state(const unsigned char *in, uint32_t magic) {
+    uint32_t header[2];
+    memcpy(header, in, sizeof header);
+    return header[0] == magic && header[1] == sizeof(ModelData);
+}
+
+static void deserialize_state(const unsigned char *in, void *snapshot) {
+    memcpy(snapshot, in + STATE_HEADER_BYTES, sizeof(ModelData));
 }
 
 /* One step of size h from t (checked by the caller), called by `fn` (DoStep): the model's
