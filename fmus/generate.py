@@ -301,15 +301,17 @@ def fmi3_model_description_xml(model_identifier: str, description: str, variable
 
 def build_json(name: str, fmi_layer: str, folder: str = ".") -> str:
     """build.json of an FMU built from fmus/<name>/sources with the layer common/<fmi_layer>,
-    seen from fmus/<folder>/; model_vars.h is generated from the spec at build time."""
+    seen from fmus/<folder>/; model_vars.h is generated at build time from the model description
+    (the FMI 2.0 one, fmus/<name>/modelDescription.xml, for both builds)."""
     sources = "sources" if folder == name else f"../{name}/sources"
     lines = ["{", f'  "sources": ["{sources}/*.c", "../common/{fmi_layer}"],']
     if folder != name:
         lines.append(f'  "include_dirs": ["{sources}", "../common"],')
     else:
         lines.append('  "include_dirs": ["../common"],')
-    generate = [{"file": "model_vars.h", "command": ["python", "../common/fmigen.py", "vars-header",
-                                                     f"../{name}/spec.py"]}]
+    md = f"../{name}/modelDescription.xml"
+    generate = [{"file": "model_vars.h", "command": ["python", "../common/fmigen.py", "vars-header", md],
+                 "inputs": [md, "../common/fmigen.py"]}]
     lines += ['  "libraries": ["m"],', f'  "generate": {json.dumps(generate)}', "}"]
     return "\n".join(lines) + "\n"
 

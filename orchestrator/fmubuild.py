@@ -3,10 +3,13 @@
 A source folder holds ``modelDescription.xml`` and ``sources/*.c``. An optional
 ``build.json`` beside them adds ``{"sources": [globs relative to the folder],
 "include_dirs": [...], "libraries": ["m"], "generate": [...]}`` for code shared between FMUs.
-Each ``generate`` entry, ``{"file": "model_vars.h", "command": ["python", "gen.py", ...]}``, is a
-header made at build time: the command runs in the source folder (``python`` is this
-interpreter) and its standard output is the header, found by ``#include "model_vars.h"``
-and packed into the archive's ``sources/`` (so nothing generated is committed). The FMI
+Each ``generate`` entry, ``{"file": "model_vars.h", "command": ["python", "gen.py", ...],
+"inputs": [...]}``, is a header made at build time: the command runs in the source folder
+(``python`` is this interpreter) and its standard output is the header, found by
+``#include "model_vars.h"`` and packed into the archive's ``sources/`` (so nothing generated
+is committed). ``inputs`` (optional, globs relative to the folder) are every file the command
+reads: while they and the command are unchanged, the header of the FMU built before is
+reused and the command does not run (``force`` runs it all the same). The FMI
 headers come from fmpy (``fmpy/c-code``). The result is a standard .fmu archive with
 the binary for this platform (``linux64`` for FMI 2.0, ``x86_64-linux`` for FMI 3.0)
 and the sources, as a supplier would deliver it.
@@ -80,20 +83,61 @@ def _build_options(src_dir: Path) -> dict:
         except ValueError as exc:
             raise BuildError(f"{bj}: not valid JSON ({exc})") from None
     generate = opts["generate"]
+
+    def strings(value) -> bool:
+        return isinstance(value, list) and all(isinstance(a, str) for a in value)
+
     if not isinstance(generate, list) or not all(
-            isinstance(g, dict) and set(g) == {"file", "command"} and isinstance(g["file"], str)
-            and g["file"] == Path(g["file"]).name and g["file"].endswith(".h")
-            and isinstance(g["command"], list) and g["command"] and all(isinstance(a, str) for a in g["command"])
+            isinstance(g, dict) and {"file", "command"} <= set(g) <= {"file", "command", "inputs"}
+            and isinstance(g["file"], str) and g["file"] == Path(g["file"]).name and g["file"].endswith(".h")
+            and strings(g["command"]) and g["command"] and strings(g.get("inputs", []))
             for g in generate):
-        raise BuildError(f'{bj}: "generate" must be a list of {{"file": "NAME.h", "command": ["program", ...]}} '
-                         "(a bare header name and the command that prints it)")
+        raise BuildError(f'{bj}: "generate" must be a list of {{"file": "NAME.h", "command": ["program", ...], '
+                         '"inputs": ["glob", ...]}} (a bare header name, the command that prints it, optionally '
+                         "the files it reads)")
     return opts
 
 
-def _generated_headers(src_dir: Path, generate: list[dict]) -> dict[str, bytes]:
-    """``{file: text}`` of the build.json's generated headers: each command's standard output."""
-    headers = {}
+def _inputs_key(src_dir: Path, g: dict) -> str | None:
+    """The digest of a generate entry's command and declared inputs; None without ``inputs``."""
+    if "inputs" not in g:
+        return None
+    digest = hashlib.sha256(json.dumps(g["command"]).encode())
+    for pattern in g["inputs"]:
+        paths = sorted(glob.glob(str(src_dir / pattern)))
+        if not paths:
+            raise BuildError(f"{src_dir / 'build.json'}: generate input {pattern} matches no file")
+        for p in paths:
+            digest.update(pattern.encode())
+            digest.update(Path(p).read_bytes())
+    return digest.hexdigest()
+
+
+def _previous_headers(out_path: Path) -> dict[str, tuple[str, bytes]]:
+    """``{file: (inputs key, text)}`` of the headers generated for the FMU built before, if any."""
+    try:
+        with zipfile.ZipFile(out_path) as zf:
+            lines = zf.read("sources/.buildhash").decode().splitlines()[1:]
+            return {name: (key, zf.read(f"sources/{name}"))
+                    for name, key in (line.split(" ", 1) for line in lines if " " in line)}
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return {}
+
+
+def _generated_headers(src_dir: Path, generate: list[dict], out_path: Path,
+                       reuse: bool) -> tuple[dict[str, bytes], dict]:
+    """``({file: text}, {file: inputs key})`` of the build.json's generated headers: each
+    command's standard output, or (``reuse``) the previous build's header while its inputs are
+    unchanged."""
+    headers, keys = {}, {}
+    previous = _previous_headers(out_path) if reuse and any("inputs" in g for g in generate) else {}
     for g in generate:
+        key = _inputs_key(src_dir, g)
+        if key is not None:
+            keys[g["file"]] = key
+            if previous.get(g["file"], ("", b""))[0] == key:
+                headers[g["file"]] = previous[g["file"]][1]
+                continue
         cmd = [sys.executable if a == "python" else a for a in g["command"][:1]] + g["command"][1:]
         what = f"{src_dir / 'build.json'}: generating {g['file']} with {' '.join(g['command'])}"
         try:
@@ -104,7 +148,7 @@ def _generated_headers(src_dir: Path, generate: list[dict]) -> dict[str, bytes]:
             err = proc.stderr.decode(errors="replace").strip().splitlines()
             raise BuildError(f"{what} failed (exit {proc.returncode}): {err[-1] if err else 'no message'}")
         headers[g["file"]] = proc.stdout
-    return headers
+    return headers, keys
 
 
 def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force: bool = False,
@@ -125,7 +169,7 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
     include_dirs = [src_dir / "sources", fmi_headers_dir()] + [
         (src_dir / d).resolve() for d in opts["include_dirs"]]
 
-    generated = _generated_headers(src_dir, opts["generate"])
+    generated, input_keys = _generated_headers(src_dir, opts["generate"], out_path, reuse=not force)
     for name in generated:
         stale = next((d / name for d in include_dirs if (d / name).exists()), None)
         if stale is not None:
@@ -144,7 +188,7 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
     if not force and out_path.exists():
         try:
             with zipfile.ZipFile(out_path) as zf:
-                if zf.read("sources/.buildhash").decode() == build_hash:
+                if zf.read("sources/.buildhash").decode().split("\n", 1)[0] == build_hash:
                     return out_path
         except (KeyError, zipfile.BadZipFile, OSError):
             pass
@@ -183,7 +227,9 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
             for extra in ("README.md",):
                 if (src_dir / extra).exists():
                     zf.write(src_dir / extra, f"documentation/{extra}")
-            zf.writestr("sources/.buildhash", build_hash)
+            # the build hash, then the inputs key of each generated header (reused while unchanged)
+            zf.writestr("sources/.buildhash", "\n".join([build_hash, *(f"{name} {key}" for name, key
+                                                                       in sorted(input_keys.items()))]))
         write_atomic(out_path, tmp_fmu.read_bytes(), what="FMU")  # readers never see half an archive
     return out_path
 

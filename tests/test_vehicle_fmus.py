@@ -276,9 +276,23 @@ def test_generated_interface_files_are_current():
     assert stale == [], "run python fmus/generate.py"
 
 
+def test_model_vars_h_from_the_model_description_is_the_one_the_spec_makes():
+    """The build makes model_vars.h from the committed modelDescription.xml; that is the header
+    the spec itself gives (start values, kinds, names, GUID), for every vehicle FMU."""
+    import importlib.util
+
+    for name in NAMES:
+        s = importlib.util.spec_from_file_location(f"spec_{name}", FMU_SRC / name / "spec.py")
+        spec = importlib.util.module_from_spec(s)
+        s.loader.exec_module(spec)
+        variables = spec.variables()
+        from_spec = fmigen.vars_header(name, variables, fmigen.make_guid(name, variables))
+        assert fmigen.model_description_vars_header(FMU_SRC / name / "modelDescription.xml") == from_spec, name
+
+
 def test_the_build_generates_model_vars_h_with_the_value_references_of_the_model_description(fmus):
-    """model_vars.h is made from the spec at build time (never committed) and packed into the FMU's
-    sources/: every R_/I_/B_ index plus its base is the variable's valueReference in the XML."""
+    """model_vars.h is made at build time (never committed) and packed into the FMU's sources/:
+    every R_/I_/B_ index plus its base is the variable's valueReference in the XML."""
     import re
 
     for name, path in fmus.items():

@@ -1,8 +1,8 @@
 /* Generic FMI 2.0 co-simulation layer shared by the rtcosim example FMUs.
  *
  * An FMU provides, in its own sources/ folder:
- *   model_vars.h  made from spec.py at build time by fmus/common/fmigen.py (build.json's
- *                 "generate"; value references, start values), never committed
+ *   model_vars.h  made from modelDescription.xml at build time by fmus/common/fmigen.py
+ *                 (build.json's "generate"; value references, start values), never committed
  *   model.h       defines `ModelState` (plain data: every byte of it is the model's
  *                 state, so memcpy is a complete FMU state snapshot), then includes
  *                 this header

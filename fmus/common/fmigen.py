@@ -9,9 +9,9 @@ Each ``fmus/<name>/spec.py`` lists its variables with the helpers below. From it
   test suite checks that the committed files are what the specs generate;
 * ``model_vars.h``: value-reference macros (``R_<name>``, ``I_<name>``, ``B_<name>``),
   start values and causality classes for the FMI layers in ``fmus/common/``. It is made
-  at build time, never committed: each FMU's ``build.json`` runs
-  ``python ../common/fmigen.py vars-header ../<name>/spec.py`` (see
-  ``orchestrator.fmubuild``), which prints it.
+  at build time from the committed modelDescription.xml, never committed: each FMU's
+  ``build.json`` runs ``python ../common/fmigen.py vars-header ../<name>/modelDescription.xml``
+  (see ``orchestrator.fmubuild``), which prints it.
 
 Value references are unique over all types: Reals 0..NR-1, Integers from NR,
 Booleans from NR+NI.
@@ -312,11 +312,27 @@ def load_spec(path: str | Path, module_name: str | None = None):
     return mod
 
 
-def spec_vars_header(spec_path: str | Path) -> str:
-    """``model_vars.h`` of the FMU whose spec is ``spec_path`` (its folder names the FMU)."""
-    name = Path(spec_path).resolve().parent.name
-    variables = load_spec(spec_path).variables()
-    return vars_header(name, variables, make_guid(name, variables))
+def model_description_variables(md_path: str | Path) -> tuple[str, str, list[Var]]:
+    """``(model identifier, GUID, variables)`` read back from an FMI 2.0 modelDescription.xml
+    that :func:`model_description_xml` wrote (name, type, causality, variability, start, unit)."""
+    from xml.etree import ElementTree
+
+    root = ElementTree.parse(md_path).getroot()
+    parse = {"Real": float, "Integer": int, "Boolean": lambda text: text == "true"}
+    variables = []
+    for sv in root.iter("ScalarVariable"):
+        (typed,) = list(sv)
+        start = typed.get("start")
+        variables.append(Var(sv.get("name"), typed.tag, sv.get("causality"), sv.get("variability"),
+                             None if start is None else parse[typed.tag](start), typed.get("unit")))
+    return root.find("CoSimulation").get("modelIdentifier"), root.get("guid"), variables
+
+
+def model_description_vars_header(md_path: str | Path) -> str:
+    """``model_vars.h`` of the FMU described by ``md_path``: the C view of its variables (so
+    the build needs no spec, and the model description is the header's only input)."""
+    model_identifier, guid, variables = model_description_variables(md_path)
+    return vars_header(model_identifier, variables, guid)
 
 
 def write_interface(folder: str | Path, model_identifier: str, description: str,
@@ -392,14 +408,15 @@ def read_tir(path: str | Path, *, with_comments: bool = False) -> dict:
 
 
 def main(argv: list[str]) -> int:
-    """``fmigen.py vars-header SPEC.py``: print the spec's model_vars.h (a build step)."""
+    """``fmigen.py vars-header fmus/<name>/modelDescription.xml``: print the FMU's model_vars.h
+    (a build step: build.json's ``generate``)."""
     if len(argv) != 2 or argv[0] != "vars-header":
-        print("usage: fmigen.py vars-header fmus/<name>/spec.py", file=sys.stderr)
+        print("usage: fmigen.py vars-header fmus/<name>/modelDescription.xml", file=sys.stderr)
         return 2
     if not Path(argv[1]).is_file():
-        print(f"{argv[1]}: no such spec file; name an fmus/<name>/spec.py", file=sys.stderr)
+        print(f"{argv[1]}: no such file; name an fmus/<name>/modelDescription.xml", file=sys.stderr)
         return 2
-    sys.stdout.write(spec_vars_header(argv[1]))
+    sys.stdout.write(model_description_vars_header(argv[1]))
     return 0
 
 
