@@ -2,15 +2,23 @@
 
 A source folder holds ``modelDescription.xml`` and ``sources/*.c``. An optional
 ``build.json`` beside them adds ``{"sources": [globs relative to the folder],
-"include_dirs": [...], "libraries": ["m"]}`` for code shared between FMUs. The FMI
+"include_dirs": [...], "libraries": ["m"], "generate": [...]}`` for code shared between FMUs.
+Each ``generate`` entry, ``{"file": "model_vars.h", "command": ["python", "gen.py", ...],
+"inputs": [...]}``, is a header made at build time: the command runs in the source folder
+(``python`` is this interpreter) and its standard output is the header, found by
+``#include "model_vars.h"`` and packed into the archive's ``sources/`` (so nothing generated
+is committed). ``inputs`` (optional, globs relative to the folder) are every file the command
+reads: while they and the command are unchanged, the header of the FMU built before is
+reused and the command does not run (``force`` runs it all the same). The FMI
 headers come from fmpy (``fmpy/c-code``). The result is a standard .fmu archive with
 the binary for this platform (``linux64`` for FMI 2.0, ``x86_64-linux`` for FMI 3.0)
 and the sources, as a supplier would deliver it.
 
 Builds are incremental: an FMU is rebuilt only when a source, the model description
 or the build options changed (a content hash is stored inside the archive's folder
-name-neutral ``sources/.buildhash`` entry). Writes go to a temporary file that is
-renamed into place, so a failed or concurrent build never leaves a half-written FMU.
+name-neutral ``sources/.buildhash`` entry). Writes go through ``orchestrator.outputs``
+(a temporary file renamed into place), so a failed or concurrent build never leaves a
+half-written FMU or SSP archive.
 """
 from __future__ import annotations
 
@@ -19,7 +27,6 @@ import hashlib
 import json
 import os
 import platform
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -29,6 +36,7 @@ from pathlib import Path
 from lxml import etree
 
 from orchestrator.errors import BuildError
+from orchestrator.outputs import AtomicOutput, write_atomic
 
 __all__ = ["build_fmu", "fmi_headers_dir", "platform_folder"]
 
@@ -67,14 +75,80 @@ def _read_identity(md_path: Path) -> tuple[str, str]:
 
 
 def _build_options(src_dir: Path) -> dict:
-    opts = {"sources": ["sources/*.c"], "include_dirs": [], "libraries": ["m"]}
+    opts = {"sources": ["sources/*.c"], "include_dirs": [], "libraries": ["m"], "generate": []}
     bj = src_dir / "build.json"
     if bj.exists():
         try:
             opts.update(json.loads(bj.read_text()))
         except ValueError as exc:
             raise BuildError(f"{bj}: not valid JSON ({exc})") from None
+    generate = opts["generate"]
+
+    def strings(value) -> bool:
+        return isinstance(value, list) and all(isinstance(a, str) for a in value)
+
+    if not isinstance(generate, list) or not all(
+            isinstance(g, dict) and {"file", "command"} <= set(g) <= {"file", "command", "inputs"}
+            and isinstance(g["file"], str) and g["file"] == Path(g["file"]).name and g["file"].endswith(".h")
+            and strings(g["command"]) and g["command"] and strings(g.get("inputs", []))
+            for g in generate):
+        raise BuildError(f'{bj}: "generate" must be a list of {{"file": "NAME.h", "command": ["program", ...], '
+                         '"inputs": ["glob", ...]}} (a bare header name, the command that prints it, optionally '
+                         "the files it reads)")
     return opts
+
+
+def _inputs_key(src_dir: Path, g: dict) -> str | None:
+    """The digest of a generate entry's command and declared inputs; None without ``inputs``."""
+    if "inputs" not in g:
+        return None
+    digest = hashlib.sha256(json.dumps(g["command"]).encode())
+    for pattern in g["inputs"]:
+        paths = sorted(glob.glob(str(src_dir / pattern)))
+        if not paths:
+            raise BuildError(f"{src_dir / 'build.json'}: generate input {pattern} matches no file")
+        for p in paths:
+            digest.update(pattern.encode())
+            digest.update(Path(p).read_bytes())
+    return digest.hexdigest()
+
+
+def _previous_headers(out_path: Path) -> dict[str, tuple[str, bytes]]:
+    """``{file: (inputs key, text)}`` of the headers generated for the FMU built before, if any."""
+    try:
+        with zipfile.ZipFile(out_path) as zf:
+            lines = zf.read("sources/.buildhash").decode().splitlines()[1:]
+            return {name: (key, zf.read(f"sources/{name}"))
+                    for name, key in (line.split(" ", 1) for line in lines if " " in line)}
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return {}
+
+
+def _generated_headers(src_dir: Path, generate: list[dict], out_path: Path,
+                       reuse: bool) -> tuple[dict[str, bytes], dict]:
+    """``({file: text}, {file: inputs key})`` of the build.json's generated headers: each
+    command's standard output, or (``reuse``) the previous build's header while its inputs are
+    unchanged."""
+    headers, keys = {}, {}
+    previous = _previous_headers(out_path) if reuse and any("inputs" in g for g in generate) else {}
+    for g in generate:
+        key = _inputs_key(src_dir, g)
+        if key is not None:
+            keys[g["file"]] = key
+            if previous.get(g["file"], ("", b""))[0] == key:
+                headers[g["file"]] = previous[g["file"]][1]
+                continue
+        cmd = [sys.executable if a == "python" else a for a in g["command"][:1]] + g["command"][1:]
+        what = f"{src_dir / 'build.json'}: generating {g['file']} with {' '.join(g['command'])}"
+        try:
+            proc = subprocess.run(cmd, cwd=src_dir, capture_output=True, timeout=120, check=False)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise BuildError(f"{what} failed: {exc}") from None
+        if proc.returncode != 0:
+            err = proc.stderr.decode(errors="replace").strip().splitlines()
+            raise BuildError(f"{what} failed (exit {proc.returncode}): {err[-1] if err else 'no message'}")
+        headers[g["file"]] = proc.stdout
+    return headers, keys
 
 
 def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force: bool = False,
@@ -95,16 +169,26 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
     include_dirs = [src_dir / "sources", fmi_headers_dir()] + [
         (src_dir / d).resolve() for d in opts["include_dirs"]]
 
+    generated, input_keys = _generated_headers(src_dir, opts["generate"], out_path, reuse=not force)
+    for name in generated:
+        stale = next((d / name for d in include_dirs if (d / name).exists()), None)
+        if stale is not None:
+            raise BuildError(f"{stale}: {name} is generated at build time ({src_dir / 'build.json'}); "
+                             "delete this copy")
+
     digest = hashlib.sha256()
     for p in [md_path, *sources, *sorted(h for d in include_dirs if d.is_dir() for h in d.glob("*.h"))]:
         digest.update(str(p.name).encode())
         digest.update(p.read_bytes())
+    for name, text in sorted(generated.items()):
+        digest.update(name.encode())
+        digest.update(text)
     digest.update(json.dumps([opts, list(cflags)]).encode())
     build_hash = digest.hexdigest()
     if not force and out_path.exists():
         try:
             with zipfile.ZipFile(out_path) as zf:
-                if zf.read("sources/.buildhash").decode() == build_hash:
+                if zf.read("sources/.buildhash").decode().split("\n", 1)[0] == build_hash:
                     return out_path
         except (KeyError, zipfile.BadZipFile, OSError):
             pass
@@ -112,8 +196,12 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
     out_path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="rtcosim-build-") as tmp:
         so_path = Path(tmp) / f"{model_id}.so"
+        generated_dir = Path(tmp) / "generated"
+        generated_dir.mkdir()
+        for name, text in generated.items():
+            (generated_dir / name).write_bytes(text)
         cmd = ["gcc", "-shared", "-fPIC", "-std=c99", "-Wall", *cflags,
-               *[f"-I{d}" for d in include_dirs], "-o", str(so_path),
+               *[f"-I{d}" for d in [generated_dir, *include_dirs]], "-o", str(so_path),
                *map(str, sources), *[f"-l{lib}" for lib in opts["libraries"]]]
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -134,19 +222,15 @@ def build_fmu(src_dir: str | os.PathLike, out_path: str | os.PathLike, *, force:
             for d in [include_dirs[0], *include_dirs[2:]]:
                 for h in sorted(d.glob("*.h")) if d.is_dir() else []:
                     zf.write(h, f"sources/{h.name}")
+            for name, text in sorted(generated.items()):
+                zf.writestr(f"sources/{name}", text)
             for extra in ("README.md",):
                 if (src_dir / extra).exists():
                     zf.write(src_dir / extra, f"documentation/{extra}")
-            zf.writestr("sources/.buildhash", build_hash)
-        # Rename into place: readers never see a half-written archive.
-        fd, staged = tempfile.mkstemp(dir=out_path.parent, suffix=".fmu.part")
-        os.close(fd)
-        try:
-            shutil.copyfile(tmp_fmu, staged)
-            os.replace(staged, out_path)
-        finally:
-            if os.path.exists(staged):
-                os.unlink(staged)
+            # the build hash, then the inputs key of each generated header (reused while unchanged)
+            zf.writestr("sources/.buildhash", "\n".join([build_hash, *(f"{name} {key}" for name, key
+                                                                       in sorted(input_keys.items()))]))
+        write_atomic(out_path, tmp_fmu.read_bytes(), what="FMU")  # readers never see half an archive
     return out_path
 
 
@@ -163,23 +247,17 @@ def build_ssp_archive(ssd_dir: str | os.PathLike, fmu_dir: str | os.PathLike, ou
         raise BuildError(f"{ssd_dir}: no SystemStructure.ssd to pack")
     root = etree.parse(str(ssd)).getroot()
     wanted = sorted({el.get("source") for el in root.iter() if (el.get("source") or "").endswith(".fmu")})
-    fd, staged = tempfile.mkstemp(dir=out_path.parent, suffix=".ssp.part")
-    os.close(fd)
-    try:
-        with zipfile.ZipFile(staged, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(ssd_dir.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(ssd_dir).as_posix())
-            for source in wanted:
-                fmu = fmu_dir / Path(source).name
-                if not fmu.exists():
-                    raise BuildError(f"{ssd}: component source {source} has no built FMU {fmu}; "
-                                     f"add fmus/{Path(source).stem}/")
-                zf.write(fmu, source)
-        os.replace(staged, out_path)
-    finally:
-        if os.path.exists(staged):
-            os.unlink(staged)
+    with (AtomicOutput(out_path, what="SSP archive", binary=True) as staged,
+          zipfile.ZipFile(staged.close_temp(), "w", zipfile.ZIP_DEFLATED) as zf):
+        for path in sorted(ssd_dir.rglob("*")):
+            if path.is_file():
+                zf.write(path, path.relative_to(ssd_dir).as_posix())
+        for source in wanted:
+            fmu = fmu_dir / Path(source).name
+            if not fmu.exists():
+                raise BuildError(f"{ssd}: component source {source} has no built FMU {fmu}; "
+                                 f"add fmus/{Path(source).stem}/")
+            zf.write(fmu, source)
     return out_path
 
 

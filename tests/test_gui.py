@@ -11,6 +11,7 @@ view are kept in each test's tmp folder (the path is printed: ``pytest -s``).
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -25,8 +26,9 @@ import urllib.request
 import pytest
 
 import rtdb
+from tests.conftest import end_child, live_system
 from tests.test_cli import component, write_ssd
-from tests.test_run_control import _start, _wait
+from tests.test_run_control import _wait
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
@@ -47,17 +49,8 @@ def _system_file(folder, test_fmus, name="guisys"):
 def live(tmp_path_factory, test_fmus):
     """(name, Database) of a system running until stopped, in real time."""
     ssd = _system_file(tmp_path_factory.mktemp("gui-system"), test_fmus)
-    proc, db, name = _start(ssd, "--stop-time", "none", "--realtime")
-    yield name, db
-    try:
-        db.stop()
-    except rtdb.RtdbError:
-        pass
-    try:
-        proc.wait(timeout=20)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-    db.close()
+    with live_system(ssd) as live_run:
+        yield live_run
 
 
 class Gui:
@@ -88,14 +81,7 @@ class Gui:
                 pass
 
     def close(self):
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-        err = self.proc.stderr.read()
-        assert "Traceback" not in err, err
+        end_child(self.proc)
 
 
 @pytest.fixture(scope="module")
@@ -317,8 +303,10 @@ def browser():
         b.close()
 
 
-@pytest.fixture
-def page(browser, gui, tmp_path):
+def open_page(browser, gui, shots, *, timeout_ms=15000):
+    """``(context, page)``: a new browser context showing ``gui``, once its first snapshot has
+    arrived. ``page.errors`` collects the page's script errors and console errors; dialogs
+    are accepted; ``page.shots`` is the folder for screenshots. The caller closes the context."""
     context = browser.new_context(viewport={"width": 1400, "height": 900})
     pg = context.new_page()
     pg.errors = []
@@ -327,13 +315,27 @@ def page(browser, gui, tmp_path):
     pg.on("console", lambda m: pg.errors.append(m.text)
           if m.type == "error" and "Failed to load resource" not in m.text else None)
     pg.on("dialog", lambda d: d.accept())
-    pg.shots = tmp_path
+    pg.shots = shots
     pg.goto(gui.url)
-    pg.wait_for_function("window.gui && window.gui.snap !== null", timeout=15000)
+    pg.wait_for_function("window.gui && window.gui.snap !== null", timeout=timeout_ms)
+    return context, pg
+
+
+@contextlib.contextmanager
+def shown_page(browser, gui, shots, *, timeout_ms=15000):
+    """A page fixture's body: the page of ``open_page``; afterwards the context is closed and
+    the page must have had no script or console error."""
+    context, pg = open_page(browser, gui, shots, timeout_ms=timeout_ms)
     yield pg
-    print(f"\nscreenshots: {tmp_path}")
+    print(f"\nscreenshots: {shots}")
     context.close()
     assert not pg.errors, pg.errors
+
+
+@pytest.fixture
+def page(browser, gui, tmp_path):
+    with shown_page(browser, gui, tmp_path) as pg:
+        yield pg
 
 
 def _shot(pg, view, name=None):

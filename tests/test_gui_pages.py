@@ -17,7 +17,6 @@ from __future__ import annotations
 import itertools
 import math
 import os
-import subprocess
 import time
 from pathlib import Path
 
@@ -25,8 +24,9 @@ import pytest
 
 import rtdb
 from io_clients.recording import open_recording
-from tests.test_gui import Gui, _http, browser, live  # noqa: F401  (fixtures)
-from tests.test_run_control import _start, _wait
+from tests.conftest import live_system
+from tests.test_gui import Gui, _http, browser, live, open_page, shown_page  # noqa: F401  (fixtures)
+from tests.test_run_control import _wait
 
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "build" / "gui-screenshots"
@@ -52,28 +52,13 @@ def gui(live, folder):
     g.close()
 
 
-def _page(browser, g, shots, errors_ok=False):
-    context = browser.new_context(viewport={"width": 1400, "height": 900})
-    pg = context.new_page()
-    pg.errors = []
-    pg.on("pageerror", lambda e: pg.errors.append(str(e)))
-    pg.on("console", lambda m: pg.errors.append(m.text)
-          if m.type == "error" and "Failed to load resource" not in m.text else None)
-    pg.on("dialog", lambda d: d.accept())
-    pg.shots = shots
-    pg.goto(g.url)
-    pg.wait_for_function("window.gui && window.gui.snap !== null", timeout=20000)
-    return context, pg
+PAGE_TIMEOUT_MS = 20000  # the first snapshot of a page, on a loaded machine
 
 
 @pytest.fixture
 def page(browser, gui, request):
-    tmp_path = _shots_folder(request)
-    context, pg = _page(browser, gui, tmp_path)
-    yield pg
-    print(f"\nscreenshots: {tmp_path}")
-    context.close()
-    assert not pg.errors, pg.errors
+    with shown_page(browser, gui, _shots_folder(request), timeout_ms=PAGE_TIMEOUT_MS) as pg:
+        yield pg
 
 
 def _tab(pg, view):
@@ -206,7 +191,7 @@ def test_bad_file_names_and_values_get_a_message_in_the_page(page, live, gui, fo
 
 
 def test_a_closed_tab_ends_its_recording_with_a_complete_file(browser, live, gui, folder, request):
-    context, pg = _page(browser, gui, _shots_folder(request))
+    context, pg = open_page(browser, gui, _shots_folder(request), timeout_ms=PAGE_TIMEOUT_MS)
     _tab(pg, "recordings")
     pg.fill("#rec-file", "closed-tab")
     pg.click("#rec-start")
@@ -331,17 +316,8 @@ def vehicle(tmp_path_factory):
 
     build_tree(ROOT)
     ssp = ROOT / "ssp_configs" / "vehicle.ssp"
-    proc, db, name = _start(ssp, "--stop-time", "none", "--realtime")
-    yield name, db
-    try:
-        db.stop()
-    except rtdb.RtdbError:
-        pass
-    try:
-        proc.wait(timeout=30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-    db.close()
+    with live_system(ssp, stop_timeout=30) as live_run:
+        yield live_run
 
 
 @pytest.fixture(scope="module")
@@ -353,12 +329,8 @@ def vgui(vehicle, tmp_path_factory):
 
 @pytest.fixture
 def vpage(browser, vgui, request):
-    tmp_path = _shots_folder(request)
-    context, pg = _page(browser, vgui, tmp_path)
-    yield pg
-    print(f"\nscreenshots: {tmp_path}")
-    context.close()
-    assert not pg.errors, pg.errors
+    with shown_page(browser, vgui, _shots_folder(request), timeout_ms=PAGE_TIMEOUT_MS) as pg:
+        yield pg
 
 
 def _overlap(a, b, pad=0.0):

@@ -135,6 +135,25 @@ class Opened:
     def step(self, t, h):
         return self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
 
+    # FMU state, by fmpy's names of the FMI 2 (get/set/freeFMUstate) or FMI 3 (...FMUState) call
+    def _state_call(self, fmi2_name, fmi3_name, *args):
+        return getattr(self.fmu, fmi2_name if self.md.fmiVersion == "2.0" else fmi3_name)(*args)
+
+    def get_state(self):
+        return self._state_call("getFMUstate", "getFMUState")
+
+    def set_state(self, state):
+        self._state_call("setFMUstate", "setFMUState", state)
+
+    def free_state(self, state):
+        self._state_call("freeFMUstate", "freeFMUState", state)
+
+    def serialize_state(self, state) -> bytes:
+        return self._state_call("serializeFMUstate", "serializeFMUState", state)
+
+    def deserialize_state(self, blob):
+        return self._state_call("deSerializeFMUstate", "deserializeFMUState", blob)
+
     def free(self):
         if not self.freed:
             self.freed = True
@@ -298,28 +317,18 @@ def test_integrator_fmu_state_restore_and_serialization(open_fmu, name):
     o.start()
     o.set("u", 1.0)
     o.step(0.0, 0.5)
-    state = o.fmu.getFMUState() if name == "Integrator3" else o.fmu.getFMUstate()
+    state = o.get_state()
     o.step(0.5, 0.5)
     assert o.get("x") == 1.0
-    if name == "Integrator3":
-        blob = o.fmu.serializeFMUState(state)
-        o.fmu.setFMUState(state)
-        o.fmu.freeFMUState(state)
-    else:
-        blob = o.fmu.serializeFMUstate(state)
-        o.fmu.setFMUstate(state)
-        o.fmu.freeFMUstate(state)
+    blob = o.serialize_state(state)
+    o.set_state(state)
+    o.free_state(state)
     assert o.get("x") == 0.5 and o.get("time") == 0.5
     o.step(0.5, 0.25)  # time was restored: the step from 0.5 is accepted
     assert o.get("x") == 0.75
-    if name == "Integrator3":
-        restored = o.fmu.deserializeFMUState(blob)
-        o.fmu.setFMUState(restored)
-        o.fmu.freeFMUState(restored)
-    else:
-        restored = o.fmu.deSerializeFMUstate(blob)
-        o.fmu.setFMUstate(restored)
-        o.fmu.freeFMUstate(restored)
+    restored = o.deserialize_state(blob)
+    o.set_state(restored)
+    o.free_state(restored)
     assert o.get("x") == 0.5 and o.get("time") == 0.5
 
 
@@ -569,21 +578,6 @@ def test_faulty_y_follows_u_and_mode_0_never_fails(test_fmus):
     assert r["time"][-1] == 2.0 and np.all(r["y"] == 7.0)
 
 
-def test_faulty_mode_2_is_a_plain_discard(open_fmu):
-    o = open_fmu("Faulty")
-    o.set("mode", 2)
-    o.set("fail_at", 0.2)
-    o.start()
-    o.step(0.0, 0.2)
-    with pytest.raises(FMICallException) as exc:
-        o.step(0.2, 0.2)
-    assert exc.value.status == DISCARD
-    assert o.fmu.getBooleanStatus(fmi2Terminated) is False
-    assert o.fmu.getRealStatus(fmi2LastSuccessfulTime) == 0.2
-    assert o.get("time") == 0.2
-    o.fmu.terminate()
-
-
 def test_faulty_mode_3_is_fatal(open_fmu):
     o = open_fmu("Faulty")
     o.set("mode", 3)
@@ -595,24 +589,32 @@ def test_faulty_mode_3_is_fatal(open_fmu):
     assert o.messages[-1][:2] == (FATAL, "logStatusFatal")
 
 
-def test_faulty_mode_4_requests_termination(test_fmus, open_fmu):
-    # fmpy's master ends the run at fmi2LastSuccessfulTime when fmi2Terminated is true
-    r = simulate(test_fmus["Faulty"], start_values={"mode": 4, "fail_at": 0.5, "u": 3.0},
-                     stop_time=1.0, output_interval=0.1)
-    assert r["time"][-1] == pytest.approx(0.5)
+@pytest.mark.parametrize("mode,terminated", [(2, False), (4, True)], ids=["2-plain-discard", "4-terminate"])
+def test_faulty_discard_modes_keep_the_last_successful_time(open_fmu, mode, terminated):
+    """Mode 2 discards the step (the master may go on), mode 4 discards it and asks to end the
+    run: fmi2Terminated tells them apart; neither computed anything past fail_at."""
     o = open_fmu("Faulty")
-    o.set("mode", 4)
+    o.set("mode", mode)
     o.set("fail_at", 0.3)
     o.start()
     o.step(0.0, 0.3)
     with pytest.raises(FMICallException) as exc:
         o.step(0.3, 0.1)
     assert exc.value.status == DISCARD
-    assert o.fmu.getBooleanStatus(fmi2Terminated) is True
+    assert o.fmu.getBooleanStatus(fmi2Terminated) is terminated
     assert o.fmu.getRealStatus(fmi2LastSuccessfulTime) == 0.3
-    with pytest.raises(FMICallException):
-        o.step(0.3, 0.1)  # termination was asked for: no more steps
+    assert o.get("time") == 0.3
+    if terminated:
+        with pytest.raises(FMICallException):
+            o.step(0.3, 0.1)  # termination was asked for: no more steps
     o.fmu.terminate()
+
+
+def test_faulty_mode_4_ends_fmpys_run_at_the_last_successful_time(test_fmus):
+    # fmpy's master ends the run at fmi2LastSuccessfulTime when fmi2Terminated is true
+    r = simulate(test_fmus["Faulty"], start_values={"mode": 4, "fail_at": 0.5, "u": 3.0},
+                     stop_time=1.0, output_interval=0.1)
+    assert r["time"][-1] == pytest.approx(0.5)
 
 
 def raw_step3(o, t, h):

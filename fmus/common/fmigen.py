@@ -1,25 +1,27 @@
 """Generate an FMU's interface files from one Python variable list.
 
-Each ``fmus/<name>/spec.py`` lists its variables with the helpers below and calls
-:func:`write_interface`, which writes
+Each ``fmus/<name>/spec.py`` lists its variables with the helpers below. From it come
 
 * ``modelDescription.xml`` (FMI 2.0 co-simulation, ModelStructure derived from the
   causalities: every output is computed from the model state at the end of a step,
-  so outputs have no direct feedthrough, ``dependencies=""``), and
-* ``sources/model_vars.h``: value-reference macros (``R_<name>``, ``I_<name>``,
-  ``B_<name>``), start values and causality classes for the generic FMI 2.0 layer
-  in ``fmus/common/fmi2_cs.c``.
-
-Run ``python fmus/generate.py`` after editing a spec; the test suite checks that
-the committed files are what the specs generate.
+  so outputs have no direct feedthrough, ``dependencies=""``), written by
+  ``python fmus/generate.py`` (or the spec's :func:`write_interface`) and committed; the
+  test suite checks that the committed files are what the specs generate;
+* ``model_vars.h``: value-reference macros (``R_<name>``, ``I_<name>``, ``B_<name>``),
+  start values and causality classes for the FMI layers in ``fmus/common/``. It is made
+  at build time from the committed modelDescription.xml, never committed: each FMU's
+  ``build.json`` runs ``python ../common/fmigen.py vars-header ../<name>/modelDescription.xml``
+  (see ``orchestrator.fmubuild``), which prints it.
 
 Value references are unique over all types: Reals 0..NR-1, Integers from NR,
 Booleans from NR+NI.
 """
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
+import sys
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -157,6 +159,33 @@ def assign_value_references(variables: list[Var]) -> dict[str, int]:
     return vrs
 
 
+def unit_xml_lines(units) -> list[str]:
+    """The ``<Unit>`` elements of these unit names, in their order (FMI 2.0 and 3.0 alike)."""
+    lines = []
+    for u in units:
+        if u not in UNITS:
+            raise ValueError(f"unit {u!r} is not in fmigen.UNITS")
+        spec = UNITS[u]
+        attrs = " ".join(f'{b}="{e}"' for b, e in zip(_BASE, spec[:8]) if e)
+        if spec[8] != 1.0:
+            attrs += f' factor="{spec[8]!r}"'
+        if spec[9] != 0.0:
+            attrs += f' offset="{spec[9]!r}"'
+        lines.append(f'    <Unit name="{u}"><BaseUnit {attrs}/></Unit>')
+    return lines
+
+
+#: the log categories of every vehicle FMU (fmu_log's categories), FMI 2.0 and 3.0 alike
+LOG_CATEGORIES_XML = [
+    '  <LogCategories>',
+    '    <Category name="logStatusWarning" description="warnings"/>',
+    '    <Category name="logStatusError" description="errors, e.g. invalid parameters"/>',
+    '    <Category name="logEvents" description="discrete events (gear shifts, ABS state changes)"/>',
+    '    <Category name="logAll" description="everything"/>',
+    '  </LogCategories>',
+]
+
+
 def model_description_xml(model_identifier: str, description: str, variables: list[Var],
                           guid: str, step_size: float, stop_time: float = 10.0) -> str:
     vrs = assign_value_references(variables)
@@ -174,24 +203,8 @@ def model_description_xml(model_identifier: str, description: str, variables: li
            ' canGetAndSetFMUstate="true" canSerializeFMUstate="true"'
            ' providesDirectionalDerivative="false"/>']
     if used_units:
-        out.append('  <UnitDefinitions>')
-        for u in used_units:
-            if u not in UNITS:
-                raise ValueError(f"unit {u!r} is not in fmigen.UNITS")
-            spec = UNITS[u]
-            attrs = " ".join(f'{b}="{e}"' for b, e in zip(_BASE, spec[:8]) if e)
-            if spec[8] != 1.0:
-                attrs += f' factor="{spec[8]!r}"'
-            if spec[9] != 0.0:
-                attrs += f' offset="{spec[9]!r}"'
-            out.append(f'    <Unit name="{u}"><BaseUnit {attrs}/></Unit>')
-        out.append('  </UnitDefinitions>')
-    out += ['  <LogCategories>',
-            '    <Category name="logStatusWarning" description="warnings"/>',
-            '    <Category name="logStatusError" description="errors, e.g. invalid parameters"/>',
-            '    <Category name="logEvents" description="discrete events (gear shifts, ABS state changes)"/>',
-            '    <Category name="logAll" description="everything"/>',
-            '  </LogCategories>',
+        out += ['  <UnitDefinitions>', *unit_xml_lines(used_units), '  </UnitDefinitions>']
+    out += [*LOG_CATEGORIES_XML,
             f'  <DefaultExperiment startTime="0.0" stopTime="{stop_time!r}" stepSize="{step_size!r}"/>',
             '  <ModelVariables>']
     outputs = []
@@ -283,12 +296,43 @@ def make_guid(model_identifier: str, variables: list[Var]) -> str:
 
 def render(model_identifier: str, description: str, variables: list[Var],
            step_size: float) -> dict[str, str]:
-    """File contents (relative path -> text) for one FMU folder."""
+    """The committed file contents (relative path -> text) for one FMU folder."""
     guid = make_guid(model_identifier, variables)
     return {
         "modelDescription.xml": model_description_xml(model_identifier, description, variables, guid, step_size),
-        "sources/model_vars.h": vars_header(model_identifier, variables, guid),
     }
+
+
+def load_spec(path: str | Path, module_name: str | None = None):
+    """The module of a ``fmus/<name>/spec.py`` (its own, not on ``sys.modules``)."""
+    path = Path(path).resolve()
+    spec = importlib.util.spec_from_file_location(module_name or f"rtcosim_spec_{path.parent.name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def model_description_variables(md_path: str | Path) -> tuple[str, str, list[Var]]:
+    """``(model identifier, GUID, variables)`` read back from an FMI 2.0 modelDescription.xml
+    that :func:`model_description_xml` wrote (name, type, causality, variability, start, unit)."""
+    from xml.etree import ElementTree
+
+    root = ElementTree.parse(md_path).getroot()
+    parse = {"Real": float, "Integer": int, "Boolean": lambda text: text == "true"}
+    variables = []
+    for sv in root.iter("ScalarVariable"):
+        (typed,) = list(sv)
+        start = typed.get("start")
+        variables.append(Var(sv.get("name"), typed.tag, sv.get("causality"), sv.get("variability"),
+                             None if start is None else parse[typed.tag](start), typed.get("unit")))
+    return root.find("CoSimulation").get("modelIdentifier"), root.get("guid"), variables
+
+
+def model_description_vars_header(md_path: str | Path) -> str:
+    """``model_vars.h`` of the FMU described by ``md_path``: the C view of its variables (so
+    the build needs no spec, and the model description is the header's only input)."""
+    model_identifier, guid, variables = model_description_variables(md_path)
+    return vars_header(model_identifier, variables, guid)
 
 
 def write_interface(folder: str | Path, model_identifier: str, description: str,
@@ -361,3 +405,24 @@ def read_tir(path: str | Path, *, with_comments: bool = False) -> dict:
                 v = val
         values[key] = (v, section, comment.strip()) if with_comments else v
     return values
+
+
+def main(argv: list[str]) -> int:
+    """``fmigen.py vars-header fmus/<name>/modelDescription.xml``: print the FMU's model_vars.h
+    (a build step: build.json's ``generate``)."""
+    if len(argv) != 2 or argv[0] != "vars-header":
+        print("usage: fmigen.py vars-header fmus/<name>/modelDescription.xml", file=sys.stderr)
+        return 2
+    if not Path(argv[1]).is_file():
+        print(f"{argv[1]}: no such file; name an fmus/<name>/modelDescription.xml", file=sys.stderr)
+        return 2
+    sys.stdout.write(model_description_vars_header(argv[1]))
+    return 0
+
+
+if __name__ == "__main__":
+    # the specs import this file as ``fmigen``: run that module's main, so there is one copy
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import fmigen
+
+    sys.exit(fmigen.main(sys.argv[1:]))
