@@ -253,3 +253,54 @@ def test_a_running_scheduler_by_address_and_one_that_is_not_there(system, dask_s
     with pytest.raises(ConfigError, match="cannot reach a Dask scheduler") as info:
         sweep.run(scheduler="tcp://127.0.0.1:9", progress=False)
     assert "\n" not in str(info.value)
+
+
+# -- a variant that hangs: the per-variant timeout ----------------------------------------------
+def test_on_dask_hung_variants_time_out_and_the_sweep_goes_on_on_restarted_workers(system, dask_scheduler):
+    # modes 7: the Faulty FMU's doStep at t = 0.5 s never returns. Two hang at once, so both
+    # workers of the cluster are ended: the variants after them can only run on the fresh
+    # workers the nanny starts, which load the system again.
+    from distributed import Client
+
+    modes = [0, 7, 7, 0, 0, 0]
+    sweep = Sweep(system, variants=[{"fault.mode": m, "integ.u": float(k), "integ.x0": 1.0} for k, m in
+                                    enumerate(modes)], metrics={"x_end": "final(integ.x)"})
+    with Client(dask_scheduler) as client:
+        before = set(client.run(__import__("os").getpid).values())
+        table = sweep.run(client=client, progress=False, variant_timeout=1.5)
+    assert list(table["status"]) == ["ok", "failed", "failed", "ok", "ok", "ok"]
+    for k in (1, 2):
+        assert table["message"][k].startswith("timed out after 1.5 s"), table["message"][k]
+        assert math.isnan(table["x_end"][k])
+    for k in (0, 3, 4, 5):
+        assert table["x_end"][k] == pytest.approx(1.0 + k * T, abs=1e-9)
+    later = table.iloc[3:]
+    assert not set(later["worker"]) & before  # run by new processes, not the ended ones
+    assert (later["load_seconds"] > 0).any()  # which loaded the system anew
+
+
+def test_the_sweep_command_times_out_a_hung_variant_and_exits_1(system, tmp_path):
+    out = tmp_path / "s.csv"
+    proc = rtcosim("sweep", system, "--param", "fault.mode=7,0", "--param", "integ.u=2", "--metric",
+                   "x_end=final(integ.x)", "--workers", "1", "--variant-timeout", "1", "--no-progress", "--out", out)
+    assert proc.returncode == 1, proc.stderr
+    assert "variant 0: failed: timed out after 1 s" in proc.stderr
+    table = pd.read_csv(out)
+    assert list(table["status"]) == ["failed", "ok"]
+    assert table["x_end"][1] == pytest.approx(2 * T, abs=1e-9)  # on the restarted worker
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "inf", "soon"])
+def test_a_bad_variant_timeout_is_a_one_line_error(system, value):
+    with pytest.raises(ConfigError, match="--variant-timeout") as info:
+        Sweep(system, params={"integ.u": (1.0,)}, metrics={"m": "final(integ.x)"}).run(variant_timeout=value,
+                                                                                       workers=1)
+    assert "\n" not in str(info.value)
+
+
+def test_a_variant_timeout_in_this_process_is_refused_before_any_run(system):
+    proc = rtcosim("sweep", system, "--param", "integ.u=1", "--metric", "m=final(integ.x)", "--workers", "0",
+                   "--variant-timeout", "5")
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "needs Dask workers" in lines[0] and "internal error" not in proc.stderr

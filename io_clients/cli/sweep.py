@@ -31,12 +31,18 @@ def _cmd_sweep(args) -> int:
         raise ConfigError(f"--workers {args.workers}: give 0 (in this process) or a number of worker processes")
     if args.scheduler and args.workers:
         raise ConfigError("--scheduler and --workers: a running scheduler has its own workers; give one of them")
+    from io_clients.sweep.sweep import check_variant_timeout
+
+    timeout = check_variant_timeout(args.variant_timeout)
+    if timeout is not None and args.workers == 0:
+        raise ConfigError(f"--variant-timeout {args.variant_timeout}: needs Dask workers (a hung FMU cannot be "
+                          "stopped inside this process); leave --workers 0 out or give --workers N")
     sweep = Sweep(args.system, params=specs, metrics=metrics, scenario=args.scenario, stop_time=args.stop_time,
                   step=args.step, lhs=args.lhs, seed=args.seed, out=args.out)
     where = args.scheduler or ("this process" if args.workers == 0 else "a local Dask cluster")
     print(f"sweep: {len(sweep)} variants of {args.system} on {where}", file=sys.stderr)
     table = sweep.run(workers=args.workers, scheduler=args.scheduler,
-                      progress=False if args.no_progress else None)
+                      progress=False if args.no_progress else None, variant_timeout=timeout)
     ok = int((table["status"] == "ok").sum())
     bad = len(table) - ok
     rate = len(table) / sweep.elapsed * 60 if sweep.elapsed else math.inf
@@ -72,6 +78,9 @@ def register(sub) -> None:
                    "(default: one per core); 0: one after another in this process, without Dask")
     p.add_argument("--scheduler", metavar="tcp://HOST:8786", help="run on a running Dask scheduler's workers "
                    "(they must see the system's files at the same paths)")
+    p.add_argument("--variant-timeout", metavar="S", help="a variant whose run lasts longer than S seconds of wall "
+                   "time is recorded as failed ('timed out after S s'), its worker process ended and restarted; "
+                   "the sweep goes on (needs Dask workers)")
     p.add_argument("--out", metavar="results.parquet", help="write the table: .parquet (pyarrow) or .csv, atomically")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (default: one on a terminal)")
     p.set_defaults(handler=_cmd_sweep)

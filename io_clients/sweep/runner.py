@@ -14,6 +14,7 @@ and its one-line message (a crash of the process is seen by the sweep, see sweep
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -22,7 +23,7 @@ import numpy as np
 from orchestrator.api import ConfigError, LoadedSystem, Observer, RtcosimError, load_scenario
 from io_clients.sweep.metrics import Metric, parse_metric
 
-__all__ = ["RunSpec", "Runner", "run_variant"]
+__all__ = ["RunSpec", "Runner", "run_variant", "active_runs", "exit_soon"]
 
 
 @dataclass(frozen=True)
@@ -130,6 +131,23 @@ class Runner:
 
 
 _RUNNERS: dict[RunSpec, Runner] = {}  # per worker process: one loaded system per sweep spec
+_ACTIVE: dict[str, float] = {}  # per worker process: tag -> time.monotonic() when that variant's run began
+
+
+def active_runs() -> dict[str, float]:
+    """{tag: seconds its run has lasted so far} of the variants running in this process
+    (their system already loaded). Called by the sweep's client on each worker
+    (``Client.run``, in the worker's event loop, beside the thread a hung FMU holds)."""
+    now = time.monotonic()
+    return {tag: now - t0 for tag, t0 in list(_ACTIVE.items())}
+
+
+def exit_soon(code: int = 75) -> int:
+    """End this worker process in 50 ms (``os._exit``: a thread stuck in an FMU call cannot be
+    stopped any other way); returns the process id at once, so the caller's ``Client.run``
+    gets its answer first. The nanny starts a fresh worker, which loads the system anew."""
+    threading.Timer(0.05, os._exit, (code,)).start()
+    return os.getpid()
 
 
 def _one_line(exc: BaseException) -> str:
@@ -139,10 +157,11 @@ def _one_line(exc: BaseException) -> str:
     return text if isinstance(exc, RtcosimError) else f"{type(exc).__name__}: {text}"
 
 
-def run_variant(spec: RunSpec, index: int, params: dict) -> dict:
+def run_variant(spec: RunSpec, index: int, params: dict, tag: str | None = None) -> dict:
     """The task of one variant: a row with 'variant', 'status' ('ok'/'failed'), 'message',
     the metrics, 'seconds' (the run's wall time), 'cpu_seconds' (its CPU time), 'load_seconds' (nonzero when this call loaded the
-    system) and 'worker' (the process id)."""
+    system) and 'worker' (the process id). ``tag``: the name :func:`active_runs` lists the
+    run under while it lasts (the sweep's per-variant timeout watches it)."""
     row = {"variant": index, "status": "ok", "message": "", "load_seconds": 0.0, "worker": os.getpid()}
     runner = _RUNNERS.get(spec)
     try:
@@ -150,9 +169,13 @@ def run_variant(spec: RunSpec, index: int, params: dict) -> dict:
             runner = _RUNNERS[spec] = Runner(spec)
             row["load_seconds"] = runner.load_seconds
         t0, cpu0 = time.perf_counter(), time.thread_time()
+        if tag is not None:
+            _ACTIVE[tag] = time.monotonic()
         try:
             row.update(runner.evaluate(params))
         finally:
+            if tag is not None:
+                _ACTIVE.pop(tag, None)
             row["seconds"] = time.perf_counter() - t0
             row["cpu_seconds"] = time.thread_time() - cpu0  # the run steps in this thread: its CPU cost
     except Exception as exc:  # noqa: BLE001 - any failure of one variant is that variant's row

@@ -25,7 +25,10 @@ the scheduler than the cluster has worker threads, the next as each ends, so a w
 holds only the variant it runs. A variant whose FMU fails is a 'failed' row with the
 error's message. One whose FMU kills the worker process (a segmentation fault, an
 abort) is run once more on a fresh worker (the nanny starts one) and, when that dies too,
-is a 'crashed' row; the sweep goes on. On our LocalCluster the scheduler itself retries
+is a 'crashed' row; the sweep goes on. With ``run(variant_timeout=S)`` a variant whose
+run lasts longer than S s (an FMU step that never returns) is a 'failed' row "timed out
+after S s": its task is cancelled and its worker process ended (the nanny starts a fresh
+one, which loads the system again). On our LocalCluster the scheduler itself retries
 no task whose worker died (``allowed-failures`` 0); on a cluster of your own that is the
 scheduler's setting (Dask's default retries such a task on 3 more workers first).
 """
@@ -40,9 +43,9 @@ import time
 from orchestrator.api import ConfigError, check_target, write_atomic
 from io_clients.sweep import design
 from io_clients.sweep.metrics import parse_metric
-from io_clients.sweep.runner import RunSpec, Runner, run_variant
+from io_clients.sweep.runner import RunSpec, Runner, active_runs, exit_soon, run_variant
 
-__all__ = ["Sweep", "write_table", "OUTPUT_FORMATS"]
+__all__ = ["Sweep", "write_table", "check_variant_timeout", "OUTPUT_FORMATS"]
 
 OUTPUT_FORMATS = (".parquet", ".csv")
 _CRASH = ("the worker process died while running this variant (the FMU crashed the process: a segmentation "
@@ -95,11 +98,15 @@ class Sweep:
         return len(self.variants)
 
     def run(self, *, workers: int | None = None, scheduler: str | None = None, client=None, progress: bool | None = None,
-            out=None):
+            out=None, variant_timeout: float | None = None):
         """Run every variant; returns the table. ``workers``: processes of a LocalCluster
         (default: one per core; 0: in this process, no Dask); ``scheduler``: the address of
         a running scheduler instead; ``client``: a ``distributed.Client`` of your own.
-        ``progress``: a bar with rate and ETA on stderr (default: when stderr is a terminal)."""
+        ``progress``: a bar with rate and ETA on stderr (default: when stderr is a terminal).
+        ``variant_timeout``: seconds of wall time a variant's run may last (counted from its
+        start on its worker, the system already loaded there); one that lasts longer is a
+        'failed' row ("timed out after S s"), its worker process is ended and restarted, and
+        the sweep goes on. Needs Dask workers (a hung FMU cannot be stopped in this process)."""
         out = self.out if out is None else out
         if out is not None:
             Sweep._check_out(out)
@@ -107,8 +114,12 @@ class Sweep:
             raise ConfigError(f"--workers {workers}: give 0 (in this process) or a number of worker processes")
         if scheduler is not None and workers:
             raise ConfigError("--scheduler and --workers: a running scheduler has its own workers; give one of them")
+        variant_timeout = check_variant_timeout(variant_timeout)
+        if variant_timeout is not None and workers == 0 and scheduler is None and client is None:
+            raise ConfigError(f"--variant-timeout {variant_timeout:g} needs Dask workers: a hung FMU cannot be "
+                              "stopped inside this process; leave --workers 0 out (or give --workers N)")
         t0 = time.perf_counter()
-        rows = self._run_rows(workers, scheduler, client, progress)
+        rows = self._run_rows(workers, scheduler, client, progress, variant_timeout)
         self.elapsed = time.perf_counter() - t0
         table = self._table(rows)
         if out is not None:
@@ -127,7 +138,7 @@ class Sweep:
         return tqdm(total=len(self.variants), unit="run", desc="sweep", file=sys.stderr, dynamic_ncols=True,
                     disable=(None if progress is None else not progress), smoothing=0.1)
 
-    def _run_rows(self, workers, scheduler, client, progress) -> list[dict]:
+    def _run_rows(self, workers, scheduler, client, progress, variant_timeout=None) -> list[dict]:
         if workers == 0 and scheduler is None and client is None:
             from io_clients.sweep import runner as worker_side
 
@@ -143,14 +154,14 @@ class Sweep:
             rows[0]["load_seconds"] = runner.load_seconds
             return rows
         if client is not None:
-            return self._on(client, progress)
+            return self._on(client, progress, variant_timeout)
         import dask
         from distributed import Client, LocalCluster
 
         if scheduler is not None:
             try:
                 with Client(scheduler, timeout="10s") as c:
-                    return self._on(c, progress)
+                    return self._on(c, progress, variant_timeout)
             except OSError as exc:
                 raise ConfigError(f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({exc}); start "
                                   "one with `dask scheduler` or leave --scheduler out for a local cluster") from None
@@ -158,51 +169,91 @@ class Sweep:
         with dask.config.set(_LOCAL_CONFIG):
             with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                               silence_logs=50) as cluster, Client(cluster) as c:
-                return self._on(c, progress)
+                return self._on(c, progress, variant_timeout)
 
-    def _on(self, client, progress) -> list[dict]:
+    def _on(self, client, progress, variant_timeout=None) -> list[dict]:
         """Back-pressure: at most one task per worker thread is handed to the scheduler at a
         time (a new one as each ends), so a worker holds only the variant it runs and a
         crash charges no other. A variant whose worker died runs once more on a fresh
-        worker (the death may have had another cause); dying twice, it is 'crashed'."""
+        worker (the death may have had another cause); dying twice, it is 'crashed'.
+        ``variant_timeout``: every ``_WATCH_S`` the workers say how long their runs have
+        lasted (``runner.active_runs``); a run past the limit is 'failed' ("timed out after
+        S s"), its task cancelled (no scheduler retries it) and its worker process ended
+        (``runner.exit_soon``: the thread in the hung FMU cannot be stopped otherwise); the
+        nanny starts a fresh worker, which loads the system again."""
         import uuid
 
-        from distributed import KilledWorker, as_completed
+        from distributed import KilledWorker, wait
 
         token = uuid.uuid4().hex[:12]
         window = max(1, sum(client.nthreads().values()))
         todo = list(range(len(self.variants)))[::-1]
         attempts: dict[int, int] = {}
-        futures = {}
-        running = as_completed()
+        futures = {}  # future -> variant index
+        tags = {}  # tag -> future, of the tasks in flight
 
         def submit(i):
             attempts[i] = attempts.get(i, 0) + 1
-            future = client.submit(run_variant, self.spec, i, self.variants[i], pure=False,
-                                   key=f"rtcosim-variant-{token}-{i}-{attempts[i]}")
+            key = f"rtcosim-variant-{token}-{i}-{attempts[i]}"
+            future = client.submit(run_variant, self.spec, i, self.variants[i], key, pure=False, key=key)
             futures[future] = i
-            running.add(future)
+            tags[key] = future
+
+        def finish(future):
+            i = futures.pop(future)
+            tags.pop(future.key, None)
+            try:
+                rows.append(future.result())
+            except KilledWorker:
+                if attempts[i] < 2:
+                    submit(i)
+                    return
+                rows.append({"variant": i, "status": "crashed", "message": _CRASH})
+            except Exception as exc:  # noqa: BLE001 - a task that could not run (e.g. not importable there)
+                rows.append({"variant": i, "status": "failed",
+                             "message": f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"})
+            finally:
+                future.release()
+            bar.update(1)
+
+        def reap_hung():
+            """Fail every run past the limit; end the processes that hold them."""
+            try:
+                lasting = client.run(active_runs)
+            except Exception:  # noqa: BLE001 - a worker going away meanwhile: look again next time
+                return
+            for worker, runs in lasting.items():
+                hung = [t for t, seconds in runs.items() if seconds > variant_timeout and t in tags]
+                if not hung:
+                    continue
+                for tag in hung:
+                    future = tags.pop(tag)
+                    i = futures.pop(future)
+                    future.cancel()  # first: a scheduler that retries lost tasks must not run it again
+                    rows.append({"variant": i, "status": "failed", "worker": -1,
+                                 "message": f"timed out after {variant_timeout:g} s (its worker process was "
+                                            "ended and restarted)"})
+                    bar.update(1)
+                try:
+                    client.run(exit_soon, workers=[worker])
+                except Exception:  # noqa: BLE001 - already gone
+                    pass
 
         for _ in range(min(window, len(todo))):
             submit(todo.pop())
         rows = []
+        poll = None if variant_timeout is None else min(_WATCH_S, variant_timeout / 4)
         with self._bar(progress) as bar:
-            for future in running:
-                i = futures.pop(future)
+            while futures:
                 try:
-                    rows.append(future.result())
-                except KilledWorker:
-                    if attempts[i] < 2:
-                        submit(i)
-                        continue
-                    rows.append({"variant": i, "status": "crashed", "message": _CRASH})
-                except Exception as exc:  # noqa: BLE001 - a task that could not run (e.g. not importable there)
-                    rows.append({"variant": i, "status": "failed",
-                                 "message": f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"})
-                finally:
-                    future.release()
-                bar.update(1)
-                if todo:
+                    wait(list(futures), timeout=poll, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    pass
+                for future in [f for f in futures if f.done()]:
+                    finish(future)
+                if variant_timeout is not None:
+                    reap_hung()
+                while todo and len(futures) < window:
                     submit(todo.pop())
         return rows
 
@@ -229,9 +280,24 @@ class Sweep:
         return table
 
 
+_WATCH_S = 0.25  # how often the workers are asked how long their runs have lasted (with a variant timeout)
+
 _LOCAL_CONFIG = {
     "distributed.scheduler.allowed-failures": 0,   # a variant that kills its worker is reported, not retried
 }
+
+
+def check_variant_timeout(seconds) -> float | None:
+    """None, or the timeout as a float > 0 (ConfigError in one line otherwise)."""
+    if seconds is None:
+        return None
+    try:
+        value = float(seconds)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (value > 0 and math.isfinite(value)):
+        raise ConfigError(f"--variant-timeout {seconds}: give the seconds a variant's run may last, a number > 0")
+    return value
 
 
 def write_table(table, path) -> str:
