@@ -156,6 +156,19 @@ def _futex_wait(addr: int, expected: int, timeout_s: float) -> None:
                   ctypes.byref(ts), None, ctypes.c_int(0))
 
 
+def _futex_wake(addr: int) -> None:
+    """FUTEX_WAKE every sleeper on the 32-bit word at ``addr`` (shared); nothing where this
+    machine has no known futex system call number (its sleepers poll)."""
+    global _libc
+    if _SYS_FUTEX is None:
+        return
+    if _libc is None:
+        _libc = ctypes.CDLL(None, use_errno=True)
+        _libc.syscall.restype = ctypes.c_long
+    _libc.syscall(ctypes.c_long(_SYS_FUTEX), ctypes.c_void_p(addr), ctypes.c_int(1), ctypes.c_int(2**31 - 1),
+                  None, None, ctypes.c_int(0))
+
+
 def process_alive(pid: int) -> bool:
     """Whether process ``pid`` exists (also when it belongs to another user)."""
     if pid <= 0:
@@ -392,6 +405,7 @@ class Database:
             h["attention"] = 1
         finally:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
+        _futex_wake(self.addr("attention"))  # a paused engine sleeps on it (wait_attention)
 
     @staticmethod
     def _word_of(sig: SignalInfo, value):
@@ -567,16 +581,32 @@ class Database:
         self._enqueue(L.RTF, None, struct.unpack("<q", struct.pack("<d", f))[0])
 
     def wait_state(self, *states: str, timeout: float = 10.0) -> str:
-        """Wait until the run is in one of ``states``; returns it (RtdbError on time-out)."""
+        """Wait until the run is in one of ``states``; returns it (RtdbError on time-out).
+        Sleeps on a futex on ``run_state`` (the engine wakes it when it pauses: a script
+        stepping a held run sees the pause at once), each sleep bounded by 1 ms, which
+        also covers state changes nobody wakes for."""
         deadline = time.monotonic() + timeout
+        addr = self.addr("run_state")
         while True:
+            code = int(self._live()["run_state"])
             s = self.state
             if s in states:
                 return s
             if time.monotonic() > deadline:
                 raise RtdbError(f"system '{self.name}' did not become {' or '.join(states)} within {timeout} s "
                                 f"(it is {s})")
-            time.sleep(0.001)
+            _futex_wait(addr, code & 0xFFFFFFFF, 0.001)
+
+    # ---- the engine's side: sleeping while paused -----------------------------------------------------
+    def wait_attention(self, timeout_s: float) -> None:
+        """Sleep until a client queues something (``attention`` raised: woken at once) or
+        ``timeout_s`` passed (owner only: a paused engine between its polls)."""
+        if not int(self.header["attention"]):
+            _futex_wait(self.addr("attention"), 0, timeout_s)
+
+    def announce_state(self) -> None:
+        """Wake the clients waiting in ``wait_state`` (owner only, after writing run_state)."""
+        _futex_wake(self.addr("run_state"))
 
     # ---- the engine's side of the queue --------------------------------------------------------------
     def take_writes(self) -> list[tuple[int, SignalInfo | None, object]]:
@@ -646,13 +676,16 @@ class Database:
             e["value"] = 0 if value is None else encode_word(sig, value)
         h["event_head"] = head + 1
 
-    def events(self) -> list[Event]:
-        """The logged events still in the ring, oldest first."""
+    def events(self, since: int | None = None, until: int | None = None) -> list[Event]:
+        """The logged events still in the ring, oldest first; ``since``/``until``: only those
+        logged from that ``event_head`` value up to (not including) that one (a reader that
+        remembers the head it last saw decodes only what is new, not the whole ring)."""
         h = self._live()
-        head = int(h["event_head"])
+        head = int(h["event_head"]) if until is None else min(int(until), int(h["event_head"]))
         cap = len(self.event_log)
         out = []
-        rows = [self.event_log[i % cap].copy() for i in range(max(0, head - cap), head)]
+        first = max(0, head - cap, since or 0)
+        rows = [self.event_log[i % cap].copy() for i in range(first, head)]
         i = 0
         while i < len(rows):
             e = rows[i]

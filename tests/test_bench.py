@@ -471,3 +471,27 @@ def test_the_plugin_needs_a_system(pytester):
     result = pytester.runpytest_subprocess(*_plugin_args(), "-p", "no:cacheprovider")
     assert result.ret != 0
     result.stdout.fnmatch_lines(["*needs a system*mark.system*--system*"])
+
+
+# --------------------------------------------------------------------------- wait_until: the first tick
+def test_wait_until_finds_the_first_tick_where_the_condition_holds(tmp_path, test_fmus):
+    # An Integrator alone, h = 0.125 s, u = 0.5, x0 = 0: x += 0.0625 per step, exactly (binary
+    # fractions), so the row of tick n holds x = n/16: x >= 1 first at tick 16, x > 1.5 first at
+    # 25 (1.5 itself at 24), x >= 2 at 32, x > 2.25 at 37. resolution 0.375 s: the run is stepped
+    # 3 ticks at a time, so hits fall inside chunks and at their edges; text conditions are
+    # evaluated over each chunk at once, a callable row by row: the same first tick.
+    import shutil
+
+    from tests.test_cli import component, write_ssd
+
+    shutil.copy(test_fmus["Integrator"], tmp_path / "Integrator.fmu")
+    ssd = write_ssd(tmp_path, "waitsys", [component("integ", "Integrator.fmu")], [], h=0.125, stop=100)
+    with Bench(str(ssd), workers=0, params={"integ.u": 0.5, "integ.x0": 0.0}, resolution=0.375) as bench:
+        for condition, tick in (("integ.x >= 0.5 and integ.x <= 0.5", 8), ("integ.x >= 1", 16),
+                                ("integ.x > 1.5 or integ.x < -1", 25), ("integ.x0 > 5 or integ.x >= 2", 32),
+                                (lambda s: s["integ.x"] > 2.25, 37)):
+            hit = bench.wait_until(condition, timeout=10)
+            assert (hit.tick, hit.time) == (tick, tick * 0.125), condition
+            assert bench.get("integ.x") >= tick / 16 and hit.tick < bench.tick <= hit.tick + 3
+        with pytest.raises(BenchError, match="did not hold"):
+            bench.wait_until("integ.x0 != 0 and integ.x > 0", timeout=1)  # the parameter holds it false

@@ -58,6 +58,8 @@ import threading
 import time
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 import rtdb
 from io_clients.bench.errors import BenchError, CheckFailed
 from io_clients.bench.trace import Trace, TraceStore
@@ -119,7 +121,9 @@ class _Chunk:
         if names:
             self.ticks, _ = bench._store.column(names[0].name, first, last)
 
-    def value(self, name: str, k: int):
+    def column(self, name: str):
+        """Every row's value of ``name`` (an array), or for a signal the bench does not
+        trace (a parameter) its value now (one number, the same for every row)."""
         if name not in self._cols:
             if self.bench._store.has(name):
                 self._cols[name] = self.bench._store.column(name, self.first, self.last)[1]
@@ -127,13 +131,41 @@ class _Chunk:
                 self.bench._signal(name)
                 if self._snap is None:
                     self._snap = self.bench._db.snapshot()
-                self._cols[name] = None
-        col = self._cols[name]
-        return self._snap[name] if col is None else float(col[k])
+                self._cols[name] = float(self._snap[name])
+        return self._cols[name]
+
+    def value(self, name: str, k: int):
+        col = self.column(name)
+        return col if isinstance(col, float) else float(col[k])
 
 
-def _compile_condition(text: str, bench):
-    """'vx < 0.1 km/h and abs_active == 1' -> callable(row) -> bool (and binds tighter than or)."""
+class _TextCondition:
+    """A text condition compiled once: ``first(chunk)`` is the index of the first row of
+    the chunk where it holds (None: no row), computed over the chunk's columns at once
+    (numpy), never row by row; calling it on a row (``cond(row)``) gives that row's answer."""
+
+    def __init__(self, alternatives):
+        self.alternatives = alternatives  # [[(name, op, value), ...] joined by and, ...] joined by or
+
+    def first(self, chunk) -> int | None:
+        n = 0 if chunk.ticks is None else len(chunk.ticks)
+        if n == 0:
+            return None
+        held = np.zeros(n, dtype=bool)
+        for terms in self.alternatives:
+            ok = np.ones(n, dtype=bool)
+            for name, op, value in terms:
+                ok &= op(chunk.column(name), value)  # an array, or a bool for a parameter's one value
+            held |= ok
+        where = np.flatnonzero(held)
+        return int(where[0]) if len(where) else None
+
+    def __call__(self, row) -> bool:
+        return any(all(op(float(row[name]), value) for name, op, value in terms) for terms in self.alternatives)
+
+
+def _compile_condition(text: str, bench) -> _TextCondition:
+    """'vx < 0.1 km/h and abs_active == 1' -> a _TextCondition (and binds tighter than or)."""
     alternatives = []
     for alt in re.split(r"\s+or\s+", text.strip()):
         terms = []
@@ -149,11 +181,7 @@ def _compile_condition(text: str, bench):
                                                                                             signal=name))
             terms.append((name, _OPS[op], value))
         alternatives.append(terms)
-
-    def condition(row):
-        return any(all(op(float(row[name]), value) for name, op, value in terms) for terms in alternatives)
-
-    return condition
+    return _TextCondition(alternatives)
 
 
 class _Feed(Observer):
@@ -764,12 +792,16 @@ class Bench:
         upto = start
         while True:
             rows = _Chunk(self, checked + 1, upto - 1)
-            for k in range(0 if rows.ticks is None else len(rows.ticks)):
+            if isinstance(cond, _TextCondition):  # over the chunk's columns at once
+                k = cond.first(rows)
+            else:  # a callable: row by row
+                k = next((k for k in range(0 if rows.ticks is None else len(rows.ticks)) if cond(_Row(rows, k))),
+                         None)
+            if k is not None:
                 row = _Row(rows, k)
-                if cond(row):
-                    hit = WaitResult(row.tick, row.time)
-                    self._say(f"wait_until {label}: held at t={hit.time:.6g} s")
-                    return hit
+                hit = WaitResult(row.tick, row.time)
+                self._say(f"wait_until {label}: held at t={hit.time:.6g} s")
+                return hit
             checked = upto - 1
             if upto >= end:
                 break

@@ -38,7 +38,10 @@ _TIME_EPS = 1e-9
 
 
 class TraceStore:
-    """Rows of the chosen signals, appended block by block (thread-safe)."""
+    """Rows of the chosen signals, appended block by block (thread-safe). Held in arrays
+    that grow by doubling, so appending a block and cutting a column out are each
+    proportional to their own rows, never to the history (a ``wait_until`` reads every
+    chunk of rows as it comes)."""
 
     def __init__(self, catalog, names):
         self.catalog = catalog
@@ -49,9 +52,10 @@ class TraceStore:
         self._col.update({s.name: (1, k) for k, s in enumerate(self._i)})
         self._fslots = np.array([s.slot for s in self._f], dtype=np.intp)
         self._islots = np.array([s.slot for s in self._i], dtype=np.intp)
-        self._blocks: list = []
         self._lock = threading.Lock()
-        self._cache = None
+        self._ticks = np.zeros(0, np.int64)
+        self._fv = np.zeros((0, len(self._f)))
+        self._iv = np.zeros((0, len(self._i)), np.int64)
         self.last_tick = -1
         self.first_tick: int | None = None
         self.rows = 0
@@ -62,34 +66,38 @@ class TraceStore:
     def add(self, ticks, f64, i64) -> None:
         if not len(ticks):
             return
-        block = (np.asarray(ticks, dtype=np.int64).copy(), f64[:, self._fslots].copy(), i64[:, self._islots].copy())
+        n = len(ticks)
         with self._lock:
+            need = self.rows + n
+            if need > len(self._ticks):  # grow by doubling: readers keep the arrays they were given
+                cap = max(1024, 2 * len(self._ticks), need)
+                grown = (np.empty(cap, np.int64), np.empty((cap, len(self._f))), np.empty((cap, len(self._i)), np.int64))
+                for old, new in zip((self._ticks, self._fv, self._iv), grown):
+                    new[:self.rows] = old[:self.rows]
+                self._ticks, self._fv, self._iv = grown
+            lo = self.rows
+            self._ticks[lo:need] = ticks
+            self._fv[lo:need] = f64[:, self._fslots]
+            self._iv[lo:need] = i64[:, self._islots]
             if self.first_tick is None:
-                self.first_tick = int(block[0][0])
-            self._blocks.append(block)
-            self._cache = None
-            self.rows += len(block[0])
-            self.last_tick = int(block[0][-1])
+                self.first_tick = int(self._ticks[0])
+            self.rows = need
+            self.last_tick = int(self._ticks[need - 1])
 
     def _arrays(self):
         with self._lock:
-            if self._cache is None:
-                if not self._blocks:
-                    nf, ni = len(self._f), len(self._i)
-                    self._cache = (np.zeros(0, np.int64), np.zeros((0, nf)), np.zeros((0, ni), np.int64))
-                else:
-                    self._cache = tuple(np.concatenate([b[k] for b in self._blocks]) for k in range(3))
-                    self._blocks = [self._cache]
-            return self._cache
+            n = self.rows
+            return self._ticks[:n], self._fv[:n], self._iv[:n]
 
     def column(self, name: str, first_tick: int | None = None, last_tick: int | None = None):
-        """(ticks, values as float) of one signal from ``first_tick`` to ``last_tick``."""
+        """(ticks, values as float) of one signal from ``first_tick`` to ``last_tick``
+        (copies: later rows never change them)."""
         store, k = self._col[name]
         ticks, f, i = self._arrays()
         lo = 0 if first_tick is None else int(np.searchsorted(ticks, first_tick, side="left"))
         hi = len(ticks) if last_tick is None else int(np.searchsorted(ticks, last_tick, side="right"))
         col = (f if store == 0 else i)[lo:hi, k]
-        return ticks[lo:hi], col.astype(float)
+        return ticks[lo:hi].copy(), col.astype(float)
 
 
 class Trace:

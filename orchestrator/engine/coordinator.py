@@ -133,10 +133,12 @@ def coordinate(engine: Engine, db, options, *, serve=None, sync=None) -> RunEnd:
                 break
         if ctl.holding:
             # writes made while paused take effect when the run goes on, at this boundary
-            header["run_state"] = L.PAUSED
+            if header["run_state"] != L.PAUSED:
+                header["run_state"] = L.PAUSED
+                db.announce_state()  # a script stepping the held run sees the pause at once
             if serve is not None:
                 serve()
-            time.sleep(PAUSE_POLL_S)
+            db.wait_attention(PAUSE_POLL_S)  # woken by the next command: no poll's delay per step
             continue
         header["run_state"] = L.RUNNING
         target = engine.tick + ctl.chunk
@@ -191,8 +193,7 @@ class Feeder:
                     self.on_consumed(self.next_row)
         head_ev = int(db.live["event_head"])
         if head_ev > self.n_events:
-            evs = db.events()
-            fresh = evs[len(evs) - min(len(evs), head_ev - self.n_events):]
+            fresh = db.events(since=self.n_events, until=head_ev)  # only the new entries decoded (a step per chunk logs one)
             self.n_events = head_ev
             self.events.extend(fresh)
             for o in self.observers:
