@@ -122,7 +122,7 @@ def _sweep_rates(scenario, n, reps):
     from distributed import Client, LocalCluster
 
     from io_clients.sweep import Sweep, linspace
-    from io_clients.sweep.sweep import _LOCAL_CONFIG
+    from io_clients.sweep.sweep import _LOCAL_CONFIG, WORKER_PRELOAD
 
     sweep = Sweep(SSP, params={"chassis.m_sprung": linspace(1200, 1800, n)}, scenario=scenario, stop_time=STOP,
                   metrics={"v_end": "final(vx)", "t100": "time_above(vx, 27.78)"})
@@ -131,7 +131,7 @@ def _sweep_rates(scenario, n, reps):
     t0 = time.perf_counter()
     with dask.config.set(_LOCAL_CONFIG):
         with LocalCluster(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=":0",
-                          silence_logs=50) as cluster, Client(cluster) as client:
+                          silence_logs=50, preload=list(WORKER_PRELOAD)) as cluster, Client(cluster) as client:
             t_start = time.perf_counter() - t0
             for rep in range(reps):
                 seq = sweep.run(workers=0, progress=False)
@@ -236,12 +236,12 @@ def main() -> int:
     cap = rates["cores"] * rates["cpu_seq"] / rates["cpu_dask"]
     print(f"  CPU-bound speed-up (cores x CPU per run sequential / on Dask)  {cap:.2f}x: what {rates['cores']} "
           "free cores would give")
-    print('\n(4) bench API overhead: wait_until("vx >= 16.67") from t=0 [s]')
+    print('\n(4) wait_until loop against the bare engine: wait_until("vx >= 16.67") from t=0 [s]')
     print(f"  Bench.wait_until (workers=0)                  {over['bench']:8.3f}   held at tick {over['hit_bench']}")
     print(f"  Bench.wait_until, resolution=0.1              {over['coarse']:8.3f}")
     print(f"  bare Engine, tick by tick                     {over['bare']:8.3f}   held at tick {over['hit_bare']}")
-    print(f"  ratio bench / bare                            {over['bench'] / over['bare']:8.2f}   "
-          f"(resolution 0.1: {over['coarse'] / over['bare']:.2f})")
+    print(f"  wait_until loop against the bare engine       {over['bench'] / over['bare']:8.2f}x  "
+          f"(resolution 0.1: {over['coarse'] / over['bare']:.2f}x)")
     print(f"headline: sweep runs per minute ({rates['cores']} cores) = {rates['warm']:.0f} runs/min "
           f"(speed-up {rates['warm'] / rates['seq']:.2f}x over sequential in the same run)")
     return 0

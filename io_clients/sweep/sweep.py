@@ -45,7 +45,7 @@ from io_clients.sweep import design
 from io_clients.sweep.metrics import parse_metric
 from io_clients.sweep.runner import RunSpec, Runner, active_runs, exit_soon, run_variant
 
-__all__ = ["Sweep", "write_table", "check_variant_timeout", "OUTPUT_FORMATS"]
+__all__ = ["Sweep", "write_table", "check_variant_timeout", "OUTPUT_FORMATS", "WORKER_PRELOAD"]
 
 OUTPUT_FORMATS = (".parquet", ".csv")
 _CRASH = ("the worker process died while running this variant (the FMU crashed the process: a segmentation "
@@ -168,7 +168,7 @@ class Sweep:
         n = workers or len(os.sched_getaffinity(0))
         with dask.config.set(_LOCAL_CONFIG):
             with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                              silence_logs=50) as cluster, Client(cluster) as c:
+                              silence_logs=50, preload=list(WORKER_PRELOAD)) as cluster, Client(cluster) as c:
                 return self._on(c, progress, variant_timeout)
 
     def _on(self, client, progress, variant_timeout=None) -> list[dict]:
@@ -186,7 +186,12 @@ class Sweep:
         from distributed import KilledWorker, wait
 
         token = uuid.uuid4().hex[:12]
-        window = max(1, sum(client.nthreads().values()))
+        # one task running per worker thread and one more waiting on the scheduler for each: the
+        # scheduler hands a worker its next variant the moment it sends a result, without the
+        # round trip through this client (which idled every worker for it: ~20 ms per variant
+        # on a loaded machine). Our LocalCluster's worker-saturation 1.0 keeps the spare on the
+        # scheduler, not on a worker, so a worker that dies takes only the variant it ran.
+        window = 2 * max(1, sum(client.nthreads().values()))
         todo = list(range(len(self.variants)))[::-1]
         attempts: dict[int, int] = {}
         futures = {}  # future -> variant index
@@ -280,10 +285,15 @@ class Sweep:
         return table
 
 
+# imported by each worker process as it starts (distributed's preload), in parallel with the
+# others and with the cluster's start, so no worker's first variant pays for it (0.4 s here)
+WORKER_PRELOAD = ("io_clients.sweep.runner",)
+
 _WATCH_S = 0.25  # how often the workers are asked how long their runs have lasted (with a variant timeout)
 
 _LOCAL_CONFIG = {
     "distributed.scheduler.allowed-failures": 0,   # a variant that kills its worker is reported, not retried
+    "distributed.scheduler.worker-saturation": 1.0,  # a worker holds only the task it runs (queued: on the scheduler)
 }
 
 
