@@ -18,7 +18,9 @@ every ratio compares figures taken under the same machine load.
       free cores would give: cores x CPU per run sequential / CPU per run on Dask
   (4) the bench API's overhead: Bench.wait_until("vx >= 16.67") in one process (default
       resolution 10 ms, and 100 ms) against the bare engine advanced tick by tick with the
-      condition checked at every tick; ratio of wall times
+      condition checked at every tick: "wait_until loop against the bare engine", the ratio
+      of wall times, and of CPU times (this process, all threads), which a loaded machine
+      disturbs less
 
     python benchmarks/sweep.py [--quick] [--variants N]      (--quick: within 60 s)
 """
@@ -133,13 +135,33 @@ def _sweep_rates(scenario, n, reps):
         with LocalCluster(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=":0",
                           silence_logs=50, preload=list(WORKER_PRELOAD)) as cluster, Client(cluster) as client:
             t_start = time.perf_counter() - t0
+            import psutil  # a dependency of distributed
+
+            me = psutil.Process()
+            procs = [me, *me.children(recursive=True)]  # this process (client, scheduler), nannies, workers
+
+            def cpu_total():
+                total = 0.0
+                for p in procs:
+                    try:
+                        c = p.cpu_times()
+                        total += c.user + c.system
+                    except psutil.Error:
+                        pass
+                return total
+
+            extra = []
             for rep in range(reps):
                 seq = sweep.run(workers=0, progress=False)
                 seq_t.append(sweep.elapsed)
                 seq_cpu.append(float(seq["cpu_seconds"].median()))
+                c0 = cpu_total()
                 warm = sweep.run(client=client, progress=False)
                 dask_t.append(sweep.elapsed)
                 dask_cpu.append(float(warm["cpu_seconds"].median()))
+                # what Dask costs beyond the runs: all the sweep's processes' CPU minus the runs' own
+                extra.append((cpu_total() - c0 - float(warm["cpu_seconds"].sum()) - float(warm["load_seconds"].sum()))
+                             / len(warm))
                 if rep == 0:
                     first_dask = sweep.elapsed
                     loads = int((warm["load_seconds"] > 0).sum())
@@ -149,10 +171,14 @@ def _sweep_rates(scenario, n, reps):
     cpu_seq, cpu_dask = min(seq_cpu), min(dask_cpu)
     return {"n": n, "cores": cores, "seq": n / best_seq * 60, "warm": n / best_dask * 60,
             "cold": n / (t_start + first_dask) * 60, "cluster_start": t_start, "loads": loads,
-            "pairs": [s_ / d_ for s_, d_ in zip(seq_t, dask_t)], "cpu_seq": cpu_seq, "cpu_dask": cpu_dask}
+            "pairs": [s_ / d_ for s_, d_ in zip(seq_t, dask_t)], "cpu_seq": cpu_seq, "cpu_dask": cpu_dask,
+            "overhead_cpu": statistics.median(extra)}
 
 
 def _bench_overhead(repeats):
+    """Wall and CPU time (this process's, all threads: the bench's and its run's) of
+    Bench.wait_until against the bare engine stepped tick by tick, medians of ``repeats``;
+    the CPU ratio is the one a loaded machine disturbs least."""
     import numpy as np
 
     from io_clients.bench import Bench
@@ -162,20 +188,23 @@ def _bench_overhead(repeats):
     scenario = str(SCENARIO_SRC)
     sc = load_scenario(scenario)
     params = {**sc.initial_inputs(), **dict(sc.initial)}
-    bench_t, coarse_t, bare_t, hits = [], [], [], []
+    wall = {"bench": [], "coarse": [], "bare": []}
+    cpu = {"bench": [], "coarse": [], "bare": []}
+    hits = []
     for _ in range(repeats):
-        for resolution, times in ((0.01, bench_t), (0.1, coarse_t)):
+        for resolution, key in ((0.01, "bench"), (0.1, "coarse")):
             with Bench(SSP, scenario=scenario, workers=0, trace=["vx"], resolution=resolution) as bench:
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 hit = bench.wait_until("vx >= 16.67", timeout=15)
-                times.append(time.perf_counter() - t0)
+                wall[key].append(time.perf_counter() - t0)
+                cpu[key].append(time.process_time() - c0)
                 hits.append(hit.tick)
         plan = load_plan(SSP, stop_time=15.0, params=params)
         profiles = [(s.name, p, v, h) for s, p, v, h in sc.profiles(plan)]
         vx = plan.signal("vx")
         with Engine(plan, profiles=profiles) as engine:
             engine.initialize()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             found = None
             while found is None and engine.tick < plan.n_end:
                 start = engine.tick
@@ -186,11 +215,14 @@ def _bench_overhead(repeats):
                 above = np.nonzero(trace >= 16.67)[0]
                 if len(above):
                     found = start + int(above[0]) + 1
-            bare_t.append(time.perf_counter() - t0)
+            wall["bare"].append(time.perf_counter() - t0)
+            cpu["bare"].append(time.process_time() - c0)
     assert len(set(hits)) == 1  # the same tick at either resolution: the condition is checked at every tick
-    return {"bench": statistics.median(bench_t), "coarse": statistics.median(coarse_t),
-            "bare": statistics.median(bare_t), "hit_bench": hits[0],
-            "hit_bare": found}
+    med = statistics.median
+    out = {k: med(v) for k, v in wall.items()}
+    out.update({f"cpu_{k}": med(v) for k, v in cpu.items()})
+    out.update(hit_bench=hits[0], hit_bare=found)
+    return out
 
 
 def main() -> int:
@@ -233,6 +265,8 @@ def main() -> int:
     print(f"  Dask LocalCluster, cold (+{rates['cluster_start']:.1f} s start)       {rates['cold']:8.1f}   "
           f"speed-up {rates['cold'] / rates['seq']:.2f}x")
     print(f"  speed-up of each pair                         " + ", ".join(f"{p:.2f}x" for p in rates["pairs"]))
+    print(f"  Dask's CPU per variant beyond its run (client, scheduler, workers)  {rates['overhead_cpu'] * 1e3:.1f} ms "
+          f"({rates['overhead_cpu'] / rates['cpu_dask'] * 100:.1f} % of a run)")
     cap = rates["cores"] * rates["cpu_seq"] / rates["cpu_dask"]
     print(f"  CPU-bound speed-up (cores x CPU per run sequential / on Dask)  {cap:.2f}x: what {rates['cores']} "
           "free cores would give")
@@ -242,6 +276,8 @@ def main() -> int:
     print(f"  bare Engine, tick by tick                     {over['bare']:8.3f}   held at tick {over['hit_bare']}")
     print(f"  wait_until loop against the bare engine       {over['bench'] / over['bare']:8.2f}x  "
           f"(resolution 0.1: {over['coarse'] / over['bare']:.2f}x)")
+    print(f"  the same in CPU time (all threads)            {over['cpu_bench'] / over['cpu_bare']:8.2f}x  "
+          f"(resolution 0.1: {over['cpu_coarse'] / over['cpu_bare']:.2f}x; bare {over['cpu_bare']:.3f} s)")
     print(f"headline: sweep runs per minute ({rates['cores']} cores) = {rates['warm']:.0f} runs/min "
           f"(speed-up {rates['warm'] / rates['seq']:.2f}x over sequential in the same run)")
     return 0

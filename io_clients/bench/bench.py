@@ -28,7 +28,10 @@ the bench keeps every tick), returns the first tick time at which it held
 (:class:`WaitResult`) and leaves the run at most ``resolution`` seconds (default 0.01)
 later; ``timeout`` is simulation time too. A condition is a callable on a row
 (``lambda s: s["vx"] < 0.1``: ``s[name]`` in the signal's unit, ``s.time``, ``s.tick``)
-or a text: ``"vx < 0.1"``, ``"chassis.vx <= 5 km/h and abs_active == 1"``.
+or a text: ``"vx < 0.1"``, ``"chassis.vx <= 5 km/h and abs_active == 1"``. A text is
+evaluated over all the rows of a step at once (numpy over the columns); with ``workers=0``
+the run's own thread checks each step's rows and queues the next step (``_Watch``), so a
+``wait_until`` costs the script one wake-up, not one per step. A callable is called per row.
 
 ``Bench.attach(name)`` drives a system that is already running (``rtcosim run ...
 --name NAME``): a paused run is stepped, a running one is followed on the wall clock;
@@ -117,16 +120,16 @@ class _Chunk:
         self.ticks = None
         self._cols: dict = {}
         self._snap = None
-        names = bench._store.signals
-        if names:
-            self.ticks, _ = bench._store.column(names[0].name, first, last)
+        self._lo = self._hi = 0
+        if bench._store.signals:
+            self.ticks, self._lo, self._hi = bench._store.span(first, last)
 
     def column(self, name: str):
         """Every row's value of ``name`` (an array), or for a signal the bench does not
         trace (a parameter) its value now (one number, the same for every row)."""
         if name not in self._cols:
             if self.bench._store.has(name):
-                self._cols[name] = self.bench._store.column(name, self.first, self.last)[1]
+                self._cols[name] = self.bench._store.values(name, self._lo, self._hi)
             else:  # not traced (a parameter): the value now
                 self.bench._signal(name)
                 if self._snap is None:
@@ -151,14 +154,17 @@ class _TextCondition:
         n = 0 if chunk.ticks is None else len(chunk.ticks)
         if n == 0:
             return None
-        held = np.zeros(n, dtype=bool)
+        held = None
         for terms in self.alternatives:
-            ok = np.ones(n, dtype=bool)
+            ok = None
             for name, op, value in terms:
-                ok &= op(chunk.column(name), value)  # an array, or a bool for a parameter's one value
-            held |= ok
-        where = np.flatnonzero(held)
-        return int(where[0]) if len(where) else None
+                term = op(chunk.column(name), value)  # an array, or a bool for a parameter's one value
+                ok = term if ok is None else ok & term
+            held = ok if held is None else held | ok
+        if np.ndim(held) == 0:  # only parameters: one answer for every row
+            return 0 if held else None
+        k = int(np.argmax(held))
+        return k if held[k] else None
 
     def __call__(self, row) -> bool:
         return any(all(op(float(row[name]), value) for name, op, value in terms) for terms in self.alternatives)
@@ -182,6 +188,50 @@ def _compile_condition(text: str, bench) -> _TextCondition:
             terms.append((name, _OPS[op], value))
         alternatives.append(terms)
     return _TextCondition(alternatives)
+
+
+class _Watch:
+    """A text ``wait_until`` driven from the run's own thread (a bench whose FMUs step in
+    this process, held, not real time): the rows of each step of ``chunk`` ticks are checked
+    as the feed delivers them, between the coordinator's chunks, and the next step is queued
+    from there when the condition did not hold. The script's thread waits once per
+    ``wait_until``, not once per chunk, and the ticks stepped are those of the loop in
+    ``Bench.wait_until`` (the same steps, the same pause: the same results)."""
+
+    def __init__(self, bench, cond, checked: int, upto: int, end: int, chunk: int):
+        self.bench, self.cond, self.end, self.chunk = bench, cond, end, chunk
+        self.checked, self.upto = checked, upto  # rows up to checked are checked; the step in flight ends at upto
+        self.hit = None  # (tick) where the condition held
+        self.error = None
+        self.done = threading.Event()
+
+    def start(self, steps: int) -> None:
+        self.bench._db.step(steps)  # rows of the step arrive in fed(), in the run's thread
+
+    def fed(self) -> None:
+        """In the run's thread, after rows reached the trace (never raises: an error ends the watch)."""
+        if self.done.is_set():
+            return
+        try:
+            bench = self.bench
+            if bench._store.last_tick < self.upto - 1:
+                return  # the step in flight has not delivered all its rows yet
+            rows = _Chunk(bench, self.checked + 1, self.upto - 1)
+            k = self.cond.first(rows)
+            if k is not None:
+                self.hit = int(rows.ticks[k])
+                self.done.set()
+                return
+            self.checked = self.upto - 1
+            if self.upto >= self.end:
+                self.done.set()
+                return
+            nxt = min(self.end, self.upto + self.chunk)
+            bench._db.step(nxt - self.upto)  # taken at this chunk's end: the run goes on without a pause
+            self.upto = nxt
+        except BaseException as exc:  # noqa: BLE001 - reported in the script's thread
+            self.error = exc
+            self.done.set()
 
 
 class _Feed(Observer):
@@ -321,6 +371,7 @@ class Bench:
         self.realtime, self.rtf = bool(realtime), float(rtf)
         if self.realtime and not self.rtf > 0:
             raise BenchError(f"Bench({system}): rtf {rtf!r} must be > 0 in real time")
+        self._in_thread = workers == 0
         options = RunOptions(stop_time=math.inf, params=merged, name=self.name, workers=workers,
                              realtime=self.realtime, rtf=self.rtf if self.realtime else 1.0, profiles=profiles)
         from orchestrator.api import catalog_of
@@ -436,6 +487,8 @@ class Bench:
         self._done = threading.Event()
         self._lock = threading.Lock()
         self._fed = threading.Condition()  # notified whenever rows reach the trace
+        self._watch = None  # a wait_until the run's own thread drives (_Watch), while one lasts
+        self._in_thread = False  # the bench's run steps its FMUs in this process: rows come at chunk ends
         self._recordings: list[Recording] = []
         self._all_recordings: list[str] = []
         self._held = False
@@ -516,12 +569,15 @@ class Bench:
     # ------------------------------------------------------------------ feed (run thread)
     def _rows(self, ticks, f64, i64):
         self._store.add(ticks, f64, i64)
-        with self._fed:  # wakes a test thread blocked in _await_tick
-            self._fed.notify_all()
         with self._lock:
             recs = list(self._recordings)
         for r in recs:
             r._add(ticks, f64, i64)
+        watch = self._watch
+        if watch is not None:
+            watch.fed()
+        with self._fed:  # wakes a test thread blocked in _await_tick
+            self._fed.notify_all()
 
     def _events_in(self, events):
         self._events.extend(events)
@@ -790,6 +846,13 @@ class Bench:
         self._await_tick(start)
         checked = start - 2  # rows up to here are checked; the last published one (start - 1) first
         upto = start
+        if (isinstance(cond, _TextCondition) and self.owned and self._in_thread and not self.realtime
+                and start < end):
+            k = cond.first(_Chunk(self, checked + 1, upto - 1))
+            if k is None:
+                hit = self._watched_until(cond, label, timeout, start, end, chunk)
+                if hit is not None:
+                    return hit
         while True:
             rows = _Chunk(self, checked + 1, upto - 1)
             if isinstance(cond, _TextCondition):  # over the chunk's columns at once
@@ -810,6 +873,36 @@ class Bench:
         shown = ", ".join(f"{n}={now[n]:.6g}" for n in _names_in(label, self.catalog))
         raise BenchError(f"bench '{self.name}': {label!r} did not hold within {timeout:g} s of simulation time "
                          f"(t={self.catalog.time_of(max(0, start - 1)):g}..{self.catalog.time_of(max(0, checked)):g} s)"
+                         + (f"; now {shown}" if shown else ""))
+
+    def _watched_until(self, cond, label, timeout, start, end, chunk) -> WaitResult | None:
+        """wait_until's loop run from the run's thread (_Watch): the same steps, checked there.
+        None when the run is not held (another client resumed it): the caller's loop follows it."""
+        db = self._check_running("wait_until")
+        upto = min(end, start + chunk)
+        watch = _Watch(self, cond, start - 1, upto, end, chunk)
+        if self._settled_state(db) != "paused":
+            return None
+        self._watch = watch
+        try:
+            watch.start(upto - start)
+            while not watch.done.wait(0.05):
+                if self._error is not None or self._done.is_set() or db.state in ("stopped", "failed"):
+                    break
+        finally:
+            self._watch = None
+        if watch.error is not None:
+            raise watch.error
+        if not watch.done.is_set():
+            self._await_tick(watch.upto)  # raises what ended the run
+        if watch.hit is not None:
+            hit = WaitResult(watch.hit, self.catalog.time_of(watch.hit))
+            self._say(f"wait_until {label}: held at t={hit.time:.6g} s")
+            return hit
+        now = self.snapshot()
+        shown = ", ".join(f"{n}={now[n]:.6g}" for n in _names_in(label, self.catalog))
+        raise BenchError(f"bench '{self.name}': {label!r} did not hold within {timeout:g} s of simulation time "
+                         f"(t={self.catalog.time_of(max(0, start - 1)):g}..{self.catalog.time_of(max(0, watch.checked)):g} s)"
                          + (f"; now {shown}" if shown else ""))
 
     # ------------------------------------------------------------------ traces, checks, scenario

@@ -89,6 +89,20 @@ class TraceStore:
             n = self.rows
             return self._ticks[:n], self._fv[:n], self._iv[:n]
 
+    def span(self, first_tick: int, last_tick: int):
+        """(ticks, lo, hi): the rows from ``first_tick`` to ``last_tick`` (ticks copied) and
+        their index range, for :meth:`values` (the rows below ``hi`` never change)."""
+        ticks, _f, _i = self._arrays()
+        lo = int(np.searchsorted(ticks, first_tick, side="left"))
+        hi = int(np.searchsorted(ticks, last_tick, side="right"))
+        return ticks[lo:hi].copy(), lo, hi
+
+    def values(self, name: str, lo: int, hi: int):
+        """One signal's values (floats, copied) of the rows ``lo:hi`` from :meth:`span`."""
+        store, k = self._col[name]
+        _t, f, i = self._arrays()
+        return (f if store == 0 else i)[lo:hi, k].astype(float)
+
     def column(self, name: str, first_tick: int | None = None, last_tick: int | None = None):
         """(ticks, values as float) of one signal from ``first_tick`` to ``last_tick``
         (copies: later rows never change them)."""

@@ -186,7 +186,10 @@ class Feeder:
             if take:
                 ticks = ticks[:take].copy()
                 for o in self.rows:
-                    keep = ticks % max(1, o.every) == 0
+                    if o.every <= 1:  # every row (the bench's feed): no mask to build
+                        o.on_rows(ticks, f64[:take].copy(), i64[:take].copy())
+                        continue
+                    keep = ticks % o.every == 0
                     o.on_rows(ticks[keep], f64[:take][keep].copy(), i64[:take][keep].copy())
                 self.next_row += take
                 if self.on_consumed is not None:
