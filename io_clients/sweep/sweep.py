@@ -294,6 +294,13 @@ _WATCH_S = 0.25  # how often the workers are asked how long their runs have last
 _LOCAL_CONFIG = {
     "distributed.scheduler.allowed-failures": 0,   # a variant that kills its worker is reported, not retried
     "distributed.scheduler.worker-saturation": 1.0,  # a worker holds only the task it runs (queued: on the scheduler)
+    # Dask's own upkeep competes with the runs for the cores (measured 27 ms of CPU per variant in
+    # the workers and 17 ms in the client and scheduler, ~10 % of a 0.4 s run): no statistical
+    # profiler sampling the running variant's stack every 10 ms, the system monitor every 2 s
+    # instead of 0.5 s, the memory monitor (the memory limit) every 0.5 s instead of 0.1 s
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "500ms",
 }
 
 
