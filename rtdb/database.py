@@ -387,7 +387,7 @@ class Database:
         """One queue entry; a String write or override takes STR_WORDS entries in a row
         (``raw`` is then its words; entry j names word slot + j), all under one lock."""
         h = self._live()
-        state = self.state
+        state = L.STATE_NAMES[int(h["run_state"])]  # self.state, without a second check of the file
         if state in ("stopped", "failed"):
             raise RtdbError(f"system '{self.name}' is {state}; it takes no more writes or commands")
         words = [int(w) for w in raw] if isinstance(raw, np.ndarray) else [raw]
@@ -589,7 +589,7 @@ class Database:
         addr = self.addr("run_state")
         while True:
             code = int(self._live()["run_state"])
-            s = self.state
+            s = L.STATE_NAMES[code]
             if s in states:
                 return s
             if time.monotonic() > deadline:
