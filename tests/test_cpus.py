@@ -44,8 +44,14 @@ def test_realtime_run_publishes_its_worker_cpus_and_its_supervisor_keeps_off_the
     proc, db, name = _start(ssd, "--realtime", "--stop-time", "none", "--cpus", worker_cpu)
     try:
         assert db.realtime_cpus == frozenset({worker_cpu})
-        supervisor = _cpus_of_threads(proc.pid)
-        assert supervisor and all(cpus == rest for cpus in supervisor.values()), supervisor
+        # the supervisor moves once every worker is forked; the run may report 'running' just before
+        deadline = time.monotonic() + 10
+        while True:
+            supervisor = _cpus_of_threads(proc.pid)
+            if supervisor and all(cpus == rest for cpus in supervisor.values()):
+                break
+            assert time.monotonic() < deadline, supervisor
+            time.sleep(0.05)
     finally:
         db.stop()
         proc.communicate(timeout=30)
