@@ -211,3 +211,25 @@ def test_a_non_finite_parameter_is_refused_not_reported_as_an_algebraic_loop(ben
     out = run_cli(["validate", ssd])
     judge(out)
     assert out.code == 2 and "'g.k' = nan is not a finite number" in out.stderr, out.describe()
+
+
+@pytest.mark.parametrize("attr", ["startTime", "stopTime", "stepSize"])
+@pytest.mark.parametrize("command", ["validate", "info"])
+def test_an_fmu_whose_default_experiment_is_not_finite_is_a_one_line_error(bench, tmp_path, attr, command):
+    import re
+    import zipfile
+
+    f = tmp_path / "Gain.fmu"
+    with zipfile.ZipFile(bench.folder / "Gain.fmu") as zin, zipfile.ZipFile(f, "w") as zout:
+        for info in zin.infolist():
+            data = zin.read(info)
+            if info.filename == "modelDescription.xml":
+                text = re.sub(r"<DefaultExperiment[^>]*/>", "", data.decode())
+                times = {"startTime": "0", "stopTime": "1", "stepSize": "0.01", attr: "inf"}
+                de = "<DefaultExperiment " + " ".join(f'{k}="{v}"' for k, v in times.items()) + "/>"
+                data = re.sub(r"(</fmiModelDescription>)", de + r"\1", text).encode()
+            zout.writestr(info.filename, data)
+    out = run_cli([command, f])
+    judge(out)
+    assert out.code != 0 and f"{attr}='inf'" in out.stderr and len(out.stderr.strip().splitlines()) == 1, \
+        out.describe()

@@ -23,6 +23,7 @@ is one value reference carrying prod(shape) values (``Slave.set_array``/``get_ar
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from orchestrator.errors import FmuLoadError
@@ -232,8 +233,17 @@ def read_description(path: str) -> FmuDescription:
     cs = md.coSimulation or me  # a Model Exchange-only FMU: identity and flags from <ModelExchange>
     de = md.defaultExperiment
 
-    def fnum(x):
-        return float(x) if x not in (None, "") else None
+    def fnum(x, where: str = "fixedInternalStepSize"):
+        if x in (None, ""):
+            return None
+        try:
+            value = float(x)
+        except (TypeError, ValueError):
+            value = math.nan
+        if not math.isfinite(value):  # a start, stop or step of inf/nan would only fail later, obscurely
+            raise FmuLoadError(f"{path}: modelDescription.xml: {where}={x!r} is not a finite number; "
+                               "give a finite time or leave the attribute out")
+        return value
 
     units = []
     for ud in getattr(md, "unitDefinitions", None) or ():
@@ -255,10 +265,10 @@ def read_description(path: str) -> FmuDescription:
         can_handle_variable_step=bool(getattr(cs, "canHandleVariableCommunicationStepSize", True)) or cs is me,
         can_get_set_state=bool(cs.canGetAndSetFMUstate),
         only_once_per_process=bool(cs.canBeInstantiatedOnlyOncePerProcess),
-        fixed_internal_step=fnum(getattr(cs, "fixedInternalStepSize", None)),
-        default_start=fnum(de.startTime) if de else None,
-        default_stop=fnum(de.stopTime) if de else None,
-        default_step=fnum(de.stepSize) if de else None,
+        fixed_internal_step=fnum(getattr(cs, "fixedInternalStepSize", None), "fixedInternalStepSize"),
+        default_start=fnum(de.startTime, "DefaultExperiment startTime") if de else None,
+        default_stop=fnum(de.stopTime, "DefaultExperiment stopTime") if de else None,
+        default_step=fnum(de.stepSize, "DefaultExperiment stepSize") if de else None,
         has_co_simulation=md.coSimulation is not None,
         model_exchange_identifier=me.modelIdentifier if me is not None else None,
         n_states=len(getattr(md, "derivatives", None) or ()),

@@ -7,6 +7,7 @@ their kind themselves).
 """
 from __future__ import annotations
 
+import math
 import zipfile
 from dataclasses import dataclass
 
@@ -94,5 +95,9 @@ def read_fmu_info(path: str) -> FmuInfo | str:
                                    for k in ("startTime", "stopTime", "stepSize"))
             except ValueError as e:
                 return f"its DefaultExperiment has a time that is not a number ({e})"
+            bad = [f"{k}={c.get(k)!r}" for k, x in zip(("startTime", "stopTime", "stepSize"), experiment)
+                   if x is not None and not math.isfinite(x)]
+            if bad:
+                return f"its DefaultExperiment has a time that is not finite ({', '.join(bad)})"
     return FmuInfo(model_name=root.get("modelName", ""), fmi_version=version, variables=variables,
                    default_experiment=experiment)
