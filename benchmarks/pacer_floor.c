@@ -1,14 +1,33 @@
 /* The machine's own real-time floor: the same pacing as rtcosim's tick loop (absolute
  * releases on CLOCK_MONOTONIC, sleep until spin_ns before each release, then spin)
- * with no work at all. Prints the turnaround distribution (completion - release, us)
- * and the missed deadlines, so benchmarks/realtime.py can put rtcosim's figures next
- * to what an empty loop achieves on the same machine at the same time.
- * Usage: pacer_floor PERIOD_NS TICKS SPIN_NS */
+ * with no work at all, laid out like the run it stands beside: one thread per worker,
+ * each pinned to that worker's CPU and, with a priority, under SCHED_FIFO with its memory
+ * locked (what `--cpus` and `--rt-priority` give the workers). A tick is done when every
+ * thread has reached its release (a multi-worker tick needs all its workers), so its
+ * turnaround is the latest thread's. Prints the turnaround distribution (completion -
+ * release, us) and the missed deadlines, so benchmarks/realtime.py can put rtcosim's
+ * figures next to what an empty loop achieves on the same cores at the same time.
+ *
+ * Usage: pacer_floor PERIOD_NS TICKS SPIN_NS [CPUS [PRIORITY [FIRST_RELEASE_NS]]]
+ *   CPUS: comma-separated CPU numbers, one thread each ("-" or absent: one thread, unpinned)
+ *   PRIORITY: SCHED_FIFO priority 1..99 (0 or absent: normal scheduling)
+ *   FIRST_RELEASE_NS: the first release on CLOCK_MONOTONIC (0 or absent: 20 ms from now);
+ *     beside a run, half a period away from the run's own releases, so the two loops
+ *     never compete for the CPU at a release (at the same FIFO priority the first to
+ *     wake would hold it through the other's release)
+ * Exit 3 (with a line on stderr) when the CPU or the priority cannot be had. */
+#define _GNU_SOURCE
+#include <pthread.h>
+#include <sched.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <time.h>
+
+#define MAX_THREADS 64
 
 static int64_t now(void) {
     struct timespec t;
@@ -21,23 +40,85 @@ static int cmp(const void *a, const void *b) {
     return (x > y) - (x < y);
 }
 
-int main(int argc, char **argv) {
-    if (argc < 4) return 2;
-    int64_t period = atoll(argv[1]), ticks = atoll(argv[2]), spin = atoll(argv[3]);
-    int64_t *ta = malloc((size_t)ticks * sizeof *ta);
-    long misses = 0;
+typedef struct {
+    int cpu, priority, failed;
+    int64_t period, ticks, spin, t0;
+    int64_t *ta; /* turnaround of each tick, ns */
+    pthread_barrier_t *ready;
+} pacer_t;
+
+static void *pace(void *arg) {
+    pacer_t *p = arg;
     prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
-    int64_t t0 = now() + 1000000;
-    for (int64_t n = 0; n < ticks; n++) {
-        int64_t release = t0 + n * period, wake = release - spin;
+    if (p->cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(p->cpu, &set);
+        if (sched_setaffinity(0, sizeof set, &set) != 0) { fprintf(stderr, "pacer_floor: cannot pin to CPU %d\n", p->cpu); p->failed = 1; }
+    }
+    if (p->priority > 0) {
+        struct sched_param sp = {.sched_priority = p->priority};
+        if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) != 0) {
+            fprintf(stderr, "pacer_floor: SCHED_FIFO %d not permitted\n", p->priority);
+            p->failed = 1;
+        }
+    }
+    for (int64_t n = 0; n < p->ticks; n++) p->ta[n] = 0; /* pre-faulted */
+    pthread_barrier_wait(p->ready);
+    if (p->failed) return NULL;
+    for (int64_t n = 0; n < p->ticks; n++) {
+        int64_t release = p->t0 + n * p->period, wake = release - p->spin;
         if (wake > now()) {
             struct timespec ts = {(time_t)(wake / 1000000000LL), (long)(wake % 1000000000LL)};
             while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) != 0) {}
         }
         while (now() < release) {}
-        int64_t done = now();
-        ta[n] = done - release;
-        if (done > release + period) misses++;
+        p->ta[n] = now() - release;
+    }
+    return NULL;
+}
+
+int main(int argc, char **argv) {
+    if (argc < 4) return 2;
+    int64_t period = atoll(argv[1]), ticks = atoll(argv[2]), spin = atoll(argv[3]);
+    int priority = argc > 5 ? atoi(argv[5]) : 0;
+    int cpus[MAX_THREADS], n = 0;
+    if (argc > 4 && strcmp(argv[4], "-") != 0) {
+        for (char *tok = strtok(argv[4], ","); tok && n < MAX_THREADS; tok = strtok(NULL, ",")) cpus[n++] = atoi(tok);
+    } else {
+        cpus[n++] = -1;
+    }
+    if (ticks < 1 || n < 1) return 2;
+    if (priority > 0 && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+        fprintf(stderr, "pacer_floor: mlockall not permitted\n");
+        return 3;
+    }
+    pacer_t p[MAX_THREADS];
+    pthread_t th[MAX_THREADS];
+    pthread_barrier_t ready;
+    pthread_barrier_init(&ready, NULL, (unsigned)n + 1);
+    int64_t first = argc > 6 ? atoll(argv[6]) : 0;
+    int64_t t0 = now() + 20000000; /* every thread pinned and prioritised by then */
+    if (first > 0) { /* the given phase, from the first of its releases after t0 */
+        while (first < t0) first += period;
+        t0 = first;
+    }
+    for (int i = 0; i < n; i++) {
+        p[i] = (pacer_t){.cpu = cpus[i], .priority = priority, .period = period, .ticks = ticks, .spin = spin,
+                         .t0 = t0, .ready = &ready};
+        p[i].ta = malloc((size_t)ticks * sizeof(int64_t));
+        if (!p[i].ta || pthread_create(&th[i], NULL, pace, &p[i]) != 0) return 2;
+    }
+    pthread_barrier_wait(&ready);
+    int failed = 0;
+    for (int i = 0; i < n; i++) { pthread_join(th[i], NULL); failed |= p[i].failed; }
+    if (failed) return 3;
+    long misses = 0;
+    int64_t *ta = p[0].ta; /* the tick's turnaround: its latest thread's */
+    for (int64_t k = 0; k < ticks; k++) {
+        for (int i = 1; i < n; i++)
+            if (p[i].ta[k] > ta[k]) ta[k] = p[i].ta[k];
+        if (ta[k] > period) misses++;
     }
     qsort(ta, (size_t)ticks, sizeof *ta, cmp);
     printf("%.2f %.2f %.2f %.2f %ld\n", ta[ticks / 2] / 1e3, ta[(int64_t)(ticks * 0.99)] / 1e3,

@@ -1,27 +1,37 @@
-"""The bundled vehicle in real time at a 1 ms base step, against the machine's own floor.
+"""The bundled vehicle in real time, in two layouts, against the machine's own floor.
 
 Runs ssp_configs/vehicle.ssp (built by `rtcosim build`) with the step-steer scenario,
 paced to the monotonic clock, in one worker process and in two, each with a recorder
 (an observer taking every tick, the lossless history consumer) and a client reading
-snapshots at 100 Hz attached. Turnaround is completion minus release of each tick.
+snapshots at 100 Hz attached, at a 1 ms base step and at 100 us (10 kHz: the chassis at
+rate 1, the others at their multiples of it). Turnaround is completion minus release of
+each tick. Two layouts:
+  default  what `--workers N` gives: worker w pinned to allowed CPU w, normal
+           scheduling, the supervisor, the client and this script anywhere;
+  bench    `--cpus` (the workers on the last N CPUs) and `--rt-priority 80` (SCHED_FIFO,
+           memory locked) when the machine permits it; the supervisor, the client and
+           this script on the other CPUs (when there are any).
 
 The floor is what this machine achieves with no work at all: an empty loop with the
 same pacing (benchmarks/pacer_floor.c: absolute releases, timer slack 1 ns, the same
-spin margin), measured the same way for every layout:
-  alone      before the run, with nothing else of ours on the machine;
-  beside     during the run, as one more process (it shares the cores with the workers,
-             so it also shows what the run costs the machine);
-  interleaved before and after each run (a short burst each), to catch the drift of
-             the host's noise from minute to minute (the counts change tenfold per hour
-             on a shared virtual machine).
-The headline is the worst layout's misses over the floor's measured around that run
-(beside it and the bursts before and after, pooled and scaled to the run's ticks; 1 miss
-when the floor had none, so the ratio stays finite); the table also gives the ratios to
-the floor beside and alone:
+spin margin), laid out like the run: one thread per worker on that worker's CPU, at the
+workers' priority (memory locked with it), a tick done when all of them are. For every
+row it runs
+  alone      in a burst before the run and one after it, nothing else of ours running;
+  beside     while the run ticks, on the same CPUs at the same priority, its releases
+             half a period away from the run's (so neither delays the other's release;
+             it also shows what the run costs the machine).
+The host's noise drifts tenfold from hour to hour on a shared virtual machine; the floor
+around each run is what carries over. Each row's ratio is the run's misses over the
+floor's (beside + before + after, pooled and scaled to the run's ticks; 1 miss when the
+floor had none, so the ratio stays finite); the headline is the worst row's:
 
     python benchmarks/realtime.py [--quick]
 
-The same run without pacing gives the cost of a tick (its median turnaround).
+The same run without pacing (same CPUs, no priority) gives the cost of a tick; the table
+after the rows splits each median turnaround into the FMUs' steps (their median costs,
+the loop's own per-step clock) and the rest (release to first step, transfers, snapshot,
+history row, commits, hand-off), real time against as fast as possible.
 """
 from __future__ import annotations
 
@@ -42,7 +52,7 @@ from orchestrator.engine.scenario import load_scenario  # noqa: E402
 from orchestrator.fmubuild import build_tree  # noqa: E402
 from orchestrator.run import Observer, RunOptions, load_plan, run_plan  # noqa: E402
 
-PERIOD_NS = 1_000_000
+BENCH_PRIORITY = 80
 
 
 class CountingRecorder(Observer):
@@ -97,13 +107,40 @@ def snapshot_client(name: str, stop: threading.Event, rate_hz: float = 100.0) ->
     return seen
 
 
-def vehicle_run(seconds: float, *, realtime: bool, workers: int, attached: bool):
+class Layout:
+    """Where the workers run and at which priority, and where everything else of ours runs."""
+
+    def __init__(self, name: str, workers: int, allowed: list[int], bench: bool, priority: int):
+        self.name, self.workers = name, workers
+        if bench:
+            self.cpus = allowed[-workers:] if len(allowed) >= workers else allowed
+            self.priority = priority
+            self.others = sorted(set(allowed) - set(self.cpus)) or None  # None: nowhere else to go
+        else:
+            self.cpus = [allowed[w % len(allowed)] for w in range(workers)]  # what the run pins to anyway
+            self.priority = 0
+            self.others = None
+        self.bench = bench
+
+    def options(self) -> dict:
+        if not self.bench:
+            return {}
+        return {"cpus": tuple(self.cpus), "rt_priority": self.priority}
+
+
+def run_name(step: float, layout: Layout) -> str:
+    return f"rtbench{os.getpid()}w{layout.workers}{layout.name}{round(1 / step)}"
+
+
+def vehicle_run(seconds: float, step: float, layout: Layout, *, realtime: bool, attached: bool):
     scenario = load_scenario(str(ROOT / "ssp_configs" / "scenarios" / "step_steer.json"))
     params = {**scenario.initial_inputs(), **dict(scenario.initial)}
-    plan = load_plan(str(ROOT / "ssp_configs" / "vehicle.ssp"), stop_time=seconds, params=params)
-    name = f"rtbench{os.getpid()}w{workers}{int(realtime)}"
-    options = RunOptions(realtime=realtime, workers=workers, name=name,
-                         profiles=tuple((s.name, tuple(p), tuple(v), hold) for s, p, v, hold in scenario.profiles(plan)))
+    plan = load_plan(str(ROOT / "ssp_configs" / "vehicle.ssp"), stop_time=seconds, step=step, params=params)
+    name = run_name(step, layout) if realtime else run_name(step, layout) + "fast"
+    opts = layout.options() if realtime else {"cpus": tuple(layout.cpus)}
+    options = RunOptions(realtime=realtime, workers=layout.workers, name=name,
+                         profiles=tuple((s.name, tuple(p), tuple(v), hold) for s, p, v, hold in scenario.profiles(plan)),
+                         **opts)
     recorder = CountingRecorder()
     stop = threading.Event()
     client = snapshot_client(name, stop) if attached else None
@@ -122,30 +159,96 @@ _EXE: list[str] = []
 def _pacer_exe() -> str:
     if not _EXE:
         exe = os.path.join(tempfile.gettempdir(), f"rtcosim_pacer_floor{os.getpid()}")
-        subprocess.run(["gcc", "-O2", "-o", exe, str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
+        subprocess.run(["gcc", "-O2", "-pthread", "-o", exe, str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
         _EXE.append(exe)
     return _EXE[0]
 
 
-def pacer_floor(seconds: float, spin_ns: int):
-    """Start the empty paced loop for ``seconds``; returns a function that waits for it
-    and gives its turnaround distribution (us) and misses."""
-    ticks = int(seconds * 1e9 / PERIOD_NS)
-    proc = subprocess.Popen([_pacer_exe(), str(PERIOD_NS), str(ticks), str(spin_ns)], stdout=subprocess.PIPE,
-                            text=True)
+def pacer_floor(seconds: float, period_ns: int, spin_ns: int, layout: Layout, first_release_ns: int = 0):
+    """Start the empty paced loop for ``seconds``, laid out like ``layout``'s workers
+    (from ``first_release_ns`` on CLOCK_MONOTONIC, modulo the period, when given);
+    returns a function that waits for it and gives its turnaround distribution (us) and
+    misses (None when the layout's CPU or priority could not be had)."""
+    ticks = max(1, int(seconds * 1e9 / period_ns))
+    proc = subprocess.Popen([_pacer_exe(), str(period_ns), str(ticks), str(spin_ns),
+                             ",".join(map(str, layout.cpus)), str(layout.priority), str(first_release_ns)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def result():
-        out, _ = proc.communicate()
+        out, err = proc.communicate()
+        if proc.returncode != 0:
+            return None
         med, p99, p999, mx, misses = out.split()
         return {"count": ticks, "median": float(med), "p99": float(p99), "p99.9": float(p999), "max": float(mx),
                 "misses": int(misses)}
     return result
 
 
-def _merge(a: dict, b: dict) -> dict:
-    """Two floor bursts as one row: ticks and misses added, percentiles the worse."""
-    return {"count": a["count"] + b["count"], "misses": a["misses"] + b["misses"],
-            **{k: max(a[k], b[k]) for k in ("median", "p99", "p99.9", "max")}}
+def release_phase_ns(db, period_ns: int, samples: int = 30) -> int:
+    """A release time of the run ``db`` is ticking (CLOCK_MONOTONIC ns), within a few us:
+    the earliest of its tick completions seen by polling, modulo the period (completion =
+    release + turnaround, so the earliest is the closest to a release)."""
+    seen, last, ref, best = 0, db.tick, None, None
+    deadline = time.monotonic() + 2.0
+    while seen < samples and time.monotonic() < deadline:
+        tick = db.tick
+        if tick == last:
+            continue
+        t = time.monotonic_ns()
+        last = tick
+        seen += 1
+        if ref is None:
+            ref = t
+        d = (t - ref) % period_ns
+        d = d - period_ns if d > period_ns // 2 else d
+        best = d if best is None else min(best, d)
+    return (ref or time.monotonic_ns()) + (best or 0)
+
+
+def floor_beside(name: str, seconds: float, period_ns: int, spin_ns: int, layout: Layout):
+    """The floor beside the run ``name``: once it ticks, the empty loop on its CPUs at its
+    priority, its releases half a period away from the run's, until shortly before the run
+    ends. Returns a function that waits for it and gives its row (None: not measured)."""
+    from rtdb import attach
+
+    out: dict = {}
+
+    def body():
+        give_up = time.monotonic() + 30.0
+        while time.monotonic() < give_up:
+            try:
+                db = attach(name)
+                break
+            except Exception:  # noqa: BLE001 - not published yet
+                time.sleep(0.01)
+        else:
+            return
+        with db:
+            while db.tick < 20 and time.monotonic() < give_up:  # ticking, past its start
+                time.sleep(0.005)
+            first = release_phase_ns(db, period_ns) + period_ns // 2
+            left = seconds - db.tick * period_ns / 1e9 - 0.3  # until shortly before the run's end
+        if left > 0.1:
+            out["row"] = pacer_floor(left, period_ns, spin_ns, layout, first)()
+    thread = threading.Thread(target=body, daemon=True)
+    thread.start()
+
+    def result():
+        thread.join()
+        return out.get("row")
+    return result
+
+
+def fifo_permitted(allowed: list[int]) -> bool:
+    """Whether SCHED_FIFO at the bench priority (and mlockall) is permitted: the floor tries it."""
+    probe = Layout("probe", 1, allowed, True, BENCH_PRIORITY)
+    return pacer_floor(0.002, 1_000_000, 10_000, probe)() is not None
+
+
+def _merge(*rows: dict) -> dict:
+    """Floor runs as one row: ticks and misses added, percentiles the worse."""
+    return {"count": sum(r["count"] for r in rows), "misses": sum(r["misses"] for r in rows),
+            **{k: max(r[k] for r in rows) for k in ("median", "p99", "p99.9", "max")}}
 
 
 def _ratio(run: dict, floor: dict) -> float:
@@ -154,45 +257,97 @@ def _ratio(run: dict, floor: dict) -> float:
     return run["misses"] / (max(floor["misses"], 1) / floor["count"] * run["count"])
 
 
+def _steps(stats: dict) -> float:
+    """The FMUs' share of a tick's median turnaround: each component's median step cost
+    times the share of ticks it steps at."""
+    ticks = stats["tick"]["count"]
+    return sum(s["median"] * s["count"] / ticks for n, s in stats.items() if n != "tick" and s.get("count"))
+
+
+def _in(cpus):
+    """Move this process (and the threads and processes it starts) to ``cpus``; returns
+    the previous set to restore (None: nothing moved)."""
+    if not cpus:
+        return None
+    mine = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, set(cpus))
+    return mine
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="10 s of real time per layout instead of 60 s")
+    ap.add_argument("--quick", action="store_true", help="6 s per 1 kHz row (3 s at 10 kHz) instead of 60 s (30 s)")
     args = ap.parse_args()
-    seconds = 10.0 if args.quick else 60.0
-    burst = 2.0 if args.quick else 10.0
+    seconds = 6.0 if args.quick else 60.0
+    burst = 1.0 if args.quick else 10.0
     build_tree(ROOT)
-    spin_ns = rt.spin_margin_ns(PERIOD_NS)  # the margin the runs choose, from the measured wake-up latency
-    lines = []
-    fast, _, _ = vehicle_run(5.0 if args.quick else 10.0, realtime=False, workers=1, attached=False)
-    lines.append(("as fast as possible, 1 worker", fast.stats["tick"]))
-    alone = pacer_floor(seconds, spin_ns)()
-    lines.append(("floor alone", alone))
+    allowed = sorted(os.sched_getaffinity(0))
+    fifo = fifo_permitted(allowed)
+    prio = BENCH_PRIORITY if fifo else 0
+    rows = []  # (label, stats) or (text, None)
+    splits = []
     worst = None
-    for workers in (1, 2):
-        before = pacer_floor(burst, spin_ns)()
-        beside = pacer_floor(seconds, spin_ns)
-        res, rows, snaps = vehicle_run(seconds, realtime=True, workers=workers, attached=True)
-        beside = beside()
-        after = pacer_floor(burst, spin_ns)()
+    plan_rows = [(1e-3, 1, False), (1e-3, 1, True), (1e-3, 2, False), (1e-3, 2, True),
+                 (1e-4, 1, False), (1e-4, 1, True)]
+    fast_cache = {}
+    for step, workers, bench in plan_rows:
+        if bench and len(allowed) < 2:
+            continue
+        layout = Layout("bench" if bench else "default", workers, allowed, bench, prio)
+        period_ns = int(round(step * 1e9))
+        spin_ns = rt.spin_margin_ns(period_ns)  # the margin the runs choose, from the measured wake-up latency
+        secs = seconds if step >= 1e-3 else seconds / 2
+        key = (step, workers, tuple(layout.cpus))
+        if key not in fast_cache:  # the tick's cost: the same CPUs, no pacing
+            fast_cache[key] = vehicle_run(secs / 2, step, layout, realtime=False, attached=False)[0].stats
+        fast = fast_cache[key]
+        restore = _in(layout.others)
+        try:
+            before = pacer_floor(burst * secs / seconds, period_ns, spin_ns, layout)()
+            beside = floor_beside(run_name(step, layout), secs, period_ns, spin_ns, layout)
+            res, recorded, snaps = vehicle_run(secs, step, layout, realtime=True, attached=True)
+            beside = beside()
+            after = pacer_floor(burst * secs / seconds, period_ns, spin_ns, layout)()
+        finally:
+            if restore:
+                os.sched_setaffinity(0, restore)
         st = res.stats["tick"]
-        lines += [(f"real time, {workers} worker{'s' if workers > 1 else ''} (+rec, client)", st),
-                  ("  floor beside it", beside), ("  floor before + after it", _merge(before, after))]
-        around = _merge(beside, _merge(before, after))  # the floor at the time of this run
+        rate = f"{1 / step / 1e3:g} kHz"
+        where = f"CPU {','.join(map(str, layout.cpus))}" + (f" FIFO {layout.priority}" if layout.priority else "")
+        label = f"{rate}, {workers}w, {layout.name} ({where})"
+        rows.append((label, st))
+        if not (before and beside and after):
+            rows.append(("  floor: the layout's CPU or priority could not be had", None))
+            continue
+        rows += [("  floor beside it", beside), ("  floor alone, before + after", _merge(before, after))]
+        around = _merge(beside, before, after)
         ratio = _ratio(st, around)
-        lines.append((f"  misses vs floor around it (beside + before + after) {ratio:.2f}, vs beside "
-                      f"{_ratio(st, beside):.2f}, vs alone {_ratio(st, alone):.2f}; median - tick cost "
-                      f"{st['median'] - fast.stats['tick']['median']:+.1f} us; recorder rows {rows}, "
-                      f"client snapshots {snaps}", None))
+        rows.append((f"  misses {st['misses']} vs floor {around['misses']} in {around['count']} ticks: ratio "
+                     f"{ratio:.2f} (vs beside {_ratio(st, beside):.2f}, vs alone {_ratio(st, _merge(before, after)):.2f});"
+                     f" median - tick cost {st['median'] - fast['tick']['median']:+.1f} us; rows {recorded}, "
+                     f"snapshots {snaps}", None))
+        for note in res.notes:
+            if "priority" in note or "pin" in note:
+                rows.append((f"  note: {note}", None))
+        splits.append((label, fast, res.stats))
         worst = ratio if worst is None else max(worst, ratio)
     print(f"{'run':<40} {'ticks':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>9} {'misses':>7}   [turnaround us]")
-    for label, st in lines:
+    for label, st in rows:
         if st is None:
             print(label)
             continue
         print(f"{label:<40} {st['count']:>7} {st['median']:>8.1f} {st['p99']:>8.1f} {st['p99.9']:>8.1f} "
               f"{st['max']:>9.1f} {st['misses']:>7}")
-    print(f"(spin margin {spin_ns / 1e3:.0f} us, chosen from the measured wake-up latency, for the runs and the floor;")
-    print(" as fast as possible the turnaround is the tick's cost)")
+    print()
+    print(f"{'median turnaround split [us]':<40} {'fast':>7} {'steps':>7} {'rest':>7}   {'real t.':>7} {'steps':>7} "
+          f"{'rest':>7}")
+    for label, fast, real in splits:
+        fs, rs = _steps(fast), _steps(real)
+        print(f"{label:<40} {fast['tick']['median']:>7.1f} {fs:>7.1f} {fast['tick']['median'] - fs:>7.1f}   "
+              f"{real['tick']['median']:>7.1f} {rs:>7.1f} {real['tick']['median'] - rs:>7.1f}")
+    print(f"(spin margin from the measured wake-up latency, the same for the runs and the floor; SCHED_FIFO "
+          f"{'permitted' if fifo else 'NOT permitted: the bench rows ran at normal priority'}; medians are "
+          "histogram bin tops, ~9 % wide)")
     print(f"headline: real-time misses vs machine floor = {worst:.2f}")
 
 
