@@ -446,11 +446,14 @@ void tl_set_sync(engine_t *e, sync_t *y, int32_t me, int32_t n_workers, int64_t 
         if (e->s[i].inst) e->s[i].worker = me;
 }
 
-/* Wait until *value >= target, or stop / a failed worker. Returns 0, or -1 to give up. */
-static int wait_ge(engine_t *e, volatile int64_t *value, int64_t target, volatile int32_t *futex,
-                   volatile int32_t *waiters, bool watch_workers) {
+/* Wait until *value >= target, or stop / a failed worker: spin until spin_ns from now or
+ * until spin_until (absolute, whichever is later), then sleep on the futex. Returns 0, or
+ * -1 to give up. */
+static int wait_ge_spin(engine_t *e, volatile int64_t *value, int64_t target, volatile int32_t *futex,
+                        volatile int32_t *waiters, bool watch_workers, int64_t spin_until_at_least) {
     sync_t *y = e->sync;
     int64_t spin_until = now_ns() + e->spin_ns;
+    if (spin_until_at_least > spin_until) spin_until = spin_until_at_least;
     for (;;) {
         if (__atomic_load_n(value, __ATOMIC_ACQUIRE) >= target) return 0;
         if (y->stop) return -1;
@@ -463,6 +466,11 @@ static int wait_ge(engine_t *e, volatile int64_t *value, int64_t target, volatil
         if (__atomic_load_n(value, __ATOMIC_ACQUIRE) < target && !y->stop) futex_wait(futex, seen, 2000000);
         __atomic_fetch_sub(waiters, 1, __ATOMIC_SEQ_CST);
     }
+}
+
+static int wait_ge(engine_t *e, volatile int64_t *value, int64_t target, volatile int32_t *futex,
+                   volatile int32_t *waiters, bool watch_workers) {
+    return wait_ge_spin(e, value, target, futex, waiters, watch_workers, 0);
 }
 
 static inline bool commits_at(const engine_t *e, const slave_t *s, int64_t n) {
@@ -1164,10 +1172,19 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
             if (e->end_tick <= 0) __atomic_store_n(&me->progress, n, __ATOMIC_RELEASE);
             continue;
         }
+        /* paced: sleep until rt_spin before the release, then (with a spin at all, i.e. on
+         * a core of our own) spin through the release to spin_ns past it. The coordinator
+         * releases tick n a little after the release time (its transfers and snapshot
+         * first); a spin that ended before that fell back to the futex, and every tick
+         * then paid a wake-up (tens of us on a VM) on the critical path (measured with
+         * benchmarks/realtime.py: +2.7 us median over the tick cost). */
+        int64_t spin_through = 0;
         if (y->rt_period > 0 && __atomic_load_n(&y->go, __ATOMIC_ACQUIRE) < n) {
-            sleep_until(y->rt_wall0 + (n - y->rt_n0) * y->rt_period - y->rt_spin);
+            int64_t release = y->rt_wall0 + (n - y->rt_n0) * y->rt_period;
+            sleep_until(release - y->rt_spin);
+            if (e->spin_ns > 0) spin_through = release + e->spin_ns;
         }
-        if (wait_ge(e, &y->go, n, &y->go_futex, &y->go_waiters, false)) return TL_RUN_FAILED;
+        if (wait_ge_spin(e, &y->go, n, &y->go_futex, &y->go_waiters, false, spin_through)) return TL_RUN_FAILED;
         if ((n & 1023) == 0) step_clock_refine(e, now_ns()); /* no monotonic read per tick here */
         int64_t clock = step_clock(e);
         for (int i = 0; i < e->n_slaves; i++) {
