@@ -5,6 +5,7 @@ hand-off, the values must be the single process's, bit for bit."""
 from __future__ import annotations
 
 import os
+import shutil
 
 import pytest
 
@@ -44,3 +45,52 @@ def test_paced_workers_on_cores_of_their_own_under_fifo_give_the_same_values(cha
                    "--name", run_name("handoff"), "--workers", "2")
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes() == ref.read_bytes()
+
+
+class _PolicyWatcher:
+    """A lossless observer noting the scheduling policy of the thread that feeds it."""
+
+    every = 1
+    wants_rows = True
+
+    def __init__(self):
+        self.policies, self.rows = set(), 0
+
+    def on_start(self, db):
+        pass
+
+    def on_rows(self, ticks, f64, i64):
+        self.rows += len(ticks)
+        self.policies.add((os.sched_getscheduler(0), os.sched_getparam(0).sched_priority))
+
+    def on_events(self, events):
+        pass
+
+    def on_end(self, end, stats):
+        pass
+
+
+def _fifo_permitted() -> bool:
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", "import os; os.sched_setscheduler(0, os.SCHED_FIFO, "
+                           "os.sched_param(10))"], capture_output=True).returncode == 0
+
+
+def test_the_supervisor_feeding_a_lossless_observer_runs_fifo_below_the_workers(tmp_path, test_fmus):
+    if not _fifo_permitted():
+        pytest.skip("SCHED_FIFO is not permitted here")
+    from orchestrator.engine.workers import SUPERVISOR_PRIORITY_BELOW
+    from orchestrator.run import RunOptions, load_plan, run_plan
+    from tests.test_cli import component, write_ssd
+
+    shutil.copy(test_fmus["Counter"], tmp_path / "Counter.fmu")
+    ssd = write_ssd(tmp_path, "sup", [component("a", "Counter.fmu")], [], h=0.001, stop=0.3)
+    before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
+    watcher = _PolicyWatcher()
+    res = run_plan(load_plan(str(ssd)), RunOptions(realtime=True, workers=1, rt_priority=30,
+                                                    name=run_name("sup")), observers=[watcher])
+    assert res.ticks == 300 and watcher.rows == 301  # every row, t = 0 included
+    assert watcher.policies == {(os.SCHED_FIFO, 30 - SUPERVISOR_PRIORITY_BELOW)}
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before  # given back after the run

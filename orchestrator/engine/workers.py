@@ -264,6 +264,35 @@ def _keep_off_workers(cpus) -> set[int] | None:
     return mine
 
 
+#: with --rt-priority P the supervisor feeding lossless observers runs SCHED_FIFO this much lower
+SUPERVISOR_PRIORITY_BELOW = 10
+
+
+def _supervisor_priority(priority: int, lossless: bool):
+    """With --rt-priority and an observer taking every row, the supervisor (this thread)
+    runs SCHED_FIFO below the workers: it drains the history ring, and when it falls a
+    ring behind the coordinator blocks (the back-pressure policy), so its lateness is the
+    run's (measured at 10 kHz on a loaded machine, benchmarks/RESULTS.md: stalls of tens
+    of ms at normal priority). Below the workers, it runs only while they sleep on cores
+    it shares with them. Returns the previous (policy, param) to restore, or None."""
+    if not priority or not lossless or not hasattr(os, "sched_setscheduler"):
+        return None
+    try:
+        before = (os.sched_getscheduler(0), os.sched_getparam(0))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(max(1, priority - SUPERVISOR_PRIORITY_BELOW)))
+    except OSError:
+        return None  # not permitted: the workers' own warning says so
+    return before
+
+
+def _restore_priority(before) -> None:
+    if before is not None:
+        try:
+            os.sched_setscheduler(0, before[0], before[1])
+        except OSError:
+            pass
+
+
 def _realtime_priority(worker: int, priority: int) -> str | None:
     """SCHED_FIFO at ``priority`` and all memory locked (no page faults in the step loop)."""
     problems = []
@@ -484,6 +513,7 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
     t0 = time.perf_counter()
     interrupted = False
     own_cpus = _keep_off_workers(options.cpus and cpus)
+    own_priority = _supervisor_priority(options.rt_priority, any(o.wants_rows for o in observers))
     try:
         # observers (and their threads) start only now, after every fork
         for o in observers:
@@ -501,6 +531,7 @@ def _fork_and_supervise(plan, options, db, observers, started, workers, n_worker
         _reap_all(children, grace=2.0)
         raise
     finally:
+        _restore_priority(own_priority)
         if own_cpus:
             os.sched_setaffinity(0, own_cpus)
     wall = time.perf_counter() - t0
