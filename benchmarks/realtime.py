@@ -29,9 +29,10 @@ floor had none, so the ratio stays finite); the headline is the worst row's:
     python benchmarks/realtime.py [--quick]
 
 The same run without pacing (same CPUs, no priority) gives the cost of a tick; the table
-after the rows splits each median turnaround into the FMUs' steps (their median costs,
-the loop's own per-step clock) and the rest (release to first step, transfers, snapshot,
-history row, commits, hand-off), real time against as fast as possible.
+after the rows splits each median turnaround into the FMUs' steps (their median costs
+from the loop's own per-step clock, the busiest worker's sum) and the rest (release to
+first step, transfers, snapshot, history row, commits, hand-off), real time against as
+fast as possible.
 """
 from __future__ import annotations
 
@@ -257,11 +258,26 @@ def _ratio(run: dict, floor: dict) -> float:
     return run["misses"] / (max(floor["misses"], 1) / floor["count"] * run["count"])
 
 
-def _steps(stats: dict) -> float:
+def _assignment(notes) -> dict:
+    """Component -> worker, from the run's note "workers: driver->2, chassis->1, ..."."""
+    for note in notes:
+        if note.startswith("workers: "):
+            pairs = note[len("workers: "):].split(" (balanced")[0].split(", ")
+            return {c: int(w.split()[0]) for c, w in (p.split("->") for p in pairs)}
+    return {}
+
+
+def _steps(res) -> float:
     """The FMUs' share of a tick's median turnaround: each component's median step cost
-    times the share of ticks it steps at."""
+    times the share of ticks it steps at, summed per worker; the busiest worker's (the
+    workers step side by side)."""
+    stats, where = res.stats, _assignment(res.notes)
     ticks = stats["tick"]["count"]
-    return sum(s["median"] * s["count"] / ticks for n, s in stats.items() if n != "tick" and s.get("count"))
+    per: dict = {}
+    for n, s in stats.items():
+        if n != "tick" and s.get("count"):
+            per[where.get(n, 1)] = per.get(where.get(n, 1), 0.0) + s["median"] * s["count"] / ticks
+    return max(per.values()) if per else 0.0
 
 
 def _in(cpus):
@@ -276,9 +292,9 @@ def _in(cpus):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="6 s per 1 kHz row (3 s at 10 kHz) instead of 60 s (30 s)")
+    ap.add_argument("--quick", action="store_true", help="5 s per 1 kHz row (2.5 s at 10 kHz) instead of 60 s (30 s)")
     args = ap.parse_args()
-    seconds = 6.0 if args.quick else 60.0
+    seconds = 5.0 if args.quick else 60.0
     burst = 1.0 if args.quick else 10.0
     build_tree(ROOT)
     allowed = sorted(os.sched_getaffinity(0))
@@ -299,8 +315,8 @@ def main() -> None:
         secs = seconds if step >= 1e-3 else seconds / 2
         key = (step, workers, tuple(layout.cpus))
         if key not in fast_cache:  # the tick's cost: the same CPUs, no pacing
-            fast_cache[key] = vehicle_run(secs / 2, step, layout, realtime=False, attached=False)[0].stats
-        fast = fast_cache[key]
+            fast_cache[key] = vehicle_run(secs / 2, step, layout, realtime=False, attached=False)[0]
+        fast = fast_cache[key].stats
         restore = _in(layout.others)
         try:
             before = pacer_floor(burst * secs / seconds, period_ns, spin_ns, layout)()
@@ -329,7 +345,7 @@ def main() -> None:
         for note in res.notes:
             if "priority" in note or "pin" in note:
                 rows.append((f"  note: {note}", None))
-        splits.append((label, fast, res.stats))
+        splits.append((label, fast_cache[key], res))
         worst = ratio if worst is None else max(worst, ratio)
     print(f"{'run':<40} {'ticks':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>9} {'misses':>7}   [turnaround us]")
     for label, st in rows:
@@ -343,8 +359,8 @@ def main() -> None:
           f"{'rest':>7}")
     for label, fast, real in splits:
         fs, rs = _steps(fast), _steps(real)
-        print(f"{label:<40} {fast['tick']['median']:>7.1f} {fs:>7.1f} {fast['tick']['median'] - fs:>7.1f}   "
-              f"{real['tick']['median']:>7.1f} {rs:>7.1f} {real['tick']['median'] - rs:>7.1f}")
+        fm, rm = fast.stats["tick"]["median"], real.stats["tick"]["median"]
+        print(f"{label:<40} {fm:>7.1f} {fs:>7.1f} {fm - fs:>7.1f}   {rm:>7.1f} {rs:>7.1f} {rm - rs:>7.1f}")
     print(f"(spin margin from the measured wake-up latency, the same for the runs and the floor; SCHED_FIFO "
           f"{'permitted' if fifo else 'NOT permitted: the bench rows ran at normal priority'}; medians are "
           "histogram bin tops, ~9 % wide)")
