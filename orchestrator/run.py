@@ -55,6 +55,10 @@ class RunOptions:
     watchdog: float = 10.0  # seconds one FMU step may take before the FMU counts as hung (workers only)
     spin_us: float | None = None  # worker hand-off: spin this long, then sleep on a futex (None: by placement)
     rt_priority: int = 0  # workers: SCHED_FIFO priority (1..99) and locked memory; 0: normal scheduling
+    # real time: spin through the whole period instead of sleeping until just before each
+    # release (a core each; giving the CPU up between ticks costs the FMUs' caches, see
+    # benchmarks/RESULTS.md, issue 14)
+    busy_wait: bool = False
     profiles: tuple = ()  # input profiles (scenario, replay): (signal name, positions in ticks, values, hold[, force])
     fmi_trace: tuple[str, ...] = ()  # components whose FMI calls are traced ('*': all)
     fmi_trace_file: str | None = None  # where the trace goes (None: stderr)

@@ -94,3 +94,21 @@ def test_the_supervisor_feeding_a_lossless_observer_runs_fifo_below_the_workers(
     assert res.ticks == 300 and watcher.rows == 301  # every row, t = 0 included
     assert watcher.policies == {(os.SCHED_FIFO, 30 - SUPERVISOR_PRIORITY_BELOW)}
     assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before  # given back after the run
+
+
+def test_busy_wait_gives_the_same_values_and_needs_realtime(chain, tmp_path):  # noqa: F811
+    ref = tmp_path / "ref.csv"
+    assert rtcosim("run", chain("ref"), "--out", ref).returncode == 0
+    out = tmp_path / "busy.csv"
+    # 60 ticks of 10 ms spun through, not slept: 0.6 s of one core per worker
+    proc = rtcosim("run", chain("busy", {"ramp": 1, "i1": 2, "g": 1, "i2": 2, "cnt": 1}), "--out", out,
+                   "--realtime", "--busy-wait", "--workers", "2", "--name", run_name("busy"))
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes() == ref.read_bytes()
+    import re
+
+    wall = re.search(r"ran 60 ticks .* in ([\d.]+) s wall", proc.stdout)
+    assert wall and float(wall.group(1)) >= 0.59  # paced: 60 ticks of 10 ms take at least 0.59 s
+    bad = rtcosim("run", chain("bad"), "--busy-wait")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert "--busy-wait needs --realtime" in bad.stderr

@@ -58,6 +58,20 @@ def _remote(items) -> tuple[tuple[str, str], ...]:
     return tuple(out)
 
 
+def _note_rt_throttling() -> None:
+    """--busy-wait under SCHED_FIFO: the kernel's RT throttling (unless -1) stops a task that
+    never sleeps for the rest of every period (50 ms a second by default): say so."""
+    try:
+        with open("/proc/sys/kernel/sched_rt_runtime_us") as f:
+            runtime = int(f.read().strip())
+    except (OSError, ValueError):
+        return
+    if runtime >= 0:
+        print(f"note: --busy-wait with --rt-priority: RT throttling (/proc/sys/kernel/sched_rt_runtime_us = "
+              f"{runtime}) stops the workers for the rest of every second once they used that much; set it to -1 "
+              "on a bench (rtcosim doctor)", file=sys.stderr)
+
+
 def _check_numbers(args) -> None:
     """Option values that argparse's types let through: nan, inf, zero, negative, out of range."""
     import math
@@ -188,6 +202,10 @@ def _cmd_run(args) -> int:
         raise ConfigError(f"--workers {args.workers}: give 0 (in this process) or a number of worker processes")
     if args.rt_priority and not (1 <= args.rt_priority <= 99 and args.workers):
         raise ConfigError(f"--rt-priority {args.rt_priority}: give 1..99, with --workers 1 or more")
+    if args.busy_wait and not args.realtime:
+        raise ConfigError("--busy-wait needs --realtime: it is how the paced loop waits for each release")
+    if args.busy_wait and args.rt_priority:
+        _note_rt_throttling()
     if args.workers and args.no_rtdb:
         raise ConfigError("--no-rtdb needs --workers 0: worker processes share the run's database")
     _check_numbers(args)
@@ -197,6 +215,7 @@ def _cmd_run(args) -> int:
                          signals=tuple(args.signals or ()), every=args.every, realtime=args.realtime, rtf=args.rtf,
                          on_overrun=args.on_overrun, rtdb=not args.no_rtdb, name=args.name, workers=args.workers,
                          cpus=_cpus(args.cpus), watchdog=args.watchdog, rt_priority=args.rt_priority,
+                         busy_wait=args.busy_wait,
                          fmi_trace=tuple(args.fmi_trace or ()), fmi_trace_file=args.fmi_trace_file,
                          balance=args.balance, solvers=_solvers(args.solver),
                          remote=_remote(args.remote), remote_zenoh_config=args.remote_zenoh_config)
@@ -430,6 +449,9 @@ def register(sub) -> None:
     p.add_argument("--rt-priority", type=int, default=0, metavar="P",
                    help="run the workers SCHED_FIFO at priority P (1..99) with locked memory (needs the right "
                         "to; says so when it is refused)")
+    p.add_argument("--busy-wait", action="store_true",
+                   help="with --realtime: the workers spin through each period instead of sleeping until just "
+                        "before the release (one full core each; the FMUs keep their caches)")
     p.add_argument("--balance", choices=("auto", "rate", "measure"), default="auto",
                    help="spread components over workers by the previous run's step costs, else by rate (auto, "
                         "default), by rate alone, or by costs measured first in a throw-away process (measure: "

@@ -45,6 +45,7 @@ class _Control:
         self.budget = 0  # ticks still to run before pausing again (step N)
         self.stop_on_overrun = options.on_overrun == "stop"
         self.rtf = float(options.rtf) if options.realtime else 0.0
+        self.busy_wait = bool(getattr(options, "busy_wait", False))
         self.pacing = None
         self.chunk = rt.CHUNK_TICKS
         self._history_chunk = max(1, len(db.history) // 2)
@@ -59,7 +60,8 @@ class _Control:
             self.sync["rt_period"] = 0  # the other workers stop pacing before wall0/n0 change
         if self.rtf > 0:
             period_ns = max(1, round(plan.base_step * 1e9 / self.rtf))
-            spin_ns = rt.spin_margin_ns(period_ns)  # from the measured wake-up latency
+            # from the measured wake-up latency; --busy-wait: the whole period (never sleeps)
+            spin_ns = period_ns if self.busy_wait else rt.spin_margin_ns(period_ns)
             self.pacing = (time.monotonic_ns() + 1_000_000, self.engine.tick, period_ns, self.stop_on_overrun,
                            spin_ns)
             self.chunk = max(1, round(rt.CHUNK_WALL_S * 1e9 / period_ns))
