@@ -28,6 +28,10 @@ floor had none, so the ratio stays finite); the headline is the worst row's:
 
     python benchmarks/realtime.py [--quick]
 
+The full run adds the bench layout with --busy-wait (the workers spin through the period,
+and so does its floor, alone only: two loops that never sleep cannot share a CPU at one
+FIFO priority); with RT throttling on (the kernel's default) both lose 50 ms a second.
+
 The same run without pacing (same CPUs, no priority) gives the cost of a tick; the table
 after the rows splits each median turnaround into the FMUs' steps (their median costs
 from the loop's own per-step clock, the busiest worker's sum) and the rest (release to
@@ -111,8 +115,9 @@ def snapshot_client(name: str, stop: threading.Event, rate_hz: float = 100.0) ->
 class Layout:
     """Where the workers run and at which priority, and where everything else of ours runs."""
 
-    def __init__(self, name: str, workers: int, allowed: list[int], bench: bool, priority: int):
-        self.name, self.workers = name, workers
+    def __init__(self, name: str, workers: int, allowed: list[int], bench: bool, priority: int,
+                 busy_wait: bool = False):
+        self.name, self.workers, self.busy_wait = name, workers, busy_wait
         if bench:
             self.cpus = allowed[-workers:] if len(allowed) >= workers else allowed
             self.priority = priority
@@ -126,7 +131,7 @@ class Layout:
     def options(self) -> dict:
         if not self.bench:
             return {}
-        return {"cpus": tuple(self.cpus), "rt_priority": self.priority}
+        return {"cpus": tuple(self.cpus), "rt_priority": self.priority, "busy_wait": self.busy_wait}
 
 
 def run_name(step: float, layout: Layout) -> str:
@@ -303,15 +308,18 @@ def main() -> None:
     rows = []  # (label, stats) or (text, None)
     splits = []
     worst = None
-    plan_rows = [(1e-3, 1, False), (1e-3, 1, True), (1e-3, 2, False), (1e-3, 2, True),
-                 (1e-4, 1, False), (1e-4, 1, True)]
+    plan_rows = [(1e-3, 1, False, False), (1e-3, 1, True, False), (1e-3, 2, False, False), (1e-3, 2, True, False),
+                 (1e-4, 1, False, False), (1e-4, 1, True, False)]
+    if not args.quick:  # --busy-wait: the tick's cost paced (it needs RT throttling off to miss nothing)
+        plan_rows.append((1e-3, 1, True, True))
     fast_cache = {}
-    for step, workers, bench in plan_rows:
+    for step, workers, bench, busy in plan_rows:
         if bench and len(allowed) < 2:
             continue
-        layout = Layout("bench" if bench else "default", workers, allowed, bench, prio)
+        layout = Layout("busy" if busy else "bench" if bench else "default", workers, allowed, bench, prio, busy)
         period_ns = int(round(step * 1e9))
-        spin_ns = rt.spin_margin_ns(period_ns)  # the margin the runs choose, from the measured wake-up latency
+        # the margin the runs choose, from the measured wake-up latency (--busy-wait: the whole period)
+        spin_ns = period_ns if busy else rt.spin_margin_ns(period_ns)
         secs = seconds if step >= 1e-3 else seconds / 2
         key = (step, workers, tuple(layout.cpus))
         if key not in fast_cache:  # the tick's cost: the same CPUs, no pacing
@@ -320,9 +328,11 @@ def main() -> None:
         restore = _in(layout.others)
         try:
             before = pacer_floor(burst * secs / seconds, period_ns, spin_ns, layout)()
-            beside = floor_beside(run_name(step, layout), secs, period_ns, spin_ns, layout)
+            # two loops that never sleep cannot share a CPU at one FIFO priority (the first
+            # holds it): a busy-wait row has its floor alone only
+            beside = None if busy else floor_beside(run_name(step, layout), secs, period_ns, spin_ns, layout)
             res, recorded, snaps = vehicle_run(secs, step, layout, realtime=True, attached=True)
-            beside = beside()
+            beside = beside() if beside else None
             after = pacer_floor(burst * secs / seconds, period_ns, spin_ns, layout)()
         finally:
             if restore:
@@ -330,16 +340,20 @@ def main() -> None:
         st = res.stats["tick"]
         rate = f"{1 / step / 1e3:g} kHz"
         where = f"CPU {','.join(map(str, layout.cpus))}" + (f" FIFO {layout.priority}" if layout.priority else "")
-        label = f"{rate}, {workers}w, {layout.name} ({where})"
+        label = f"{rate}, {workers}w, {'bench --busy-wait' if busy else layout.name} ({where})"
         rows.append((label, st))
-        if not (before and beside and after):
+        if not (before and after and (beside or busy)):
             rows.append(("  floor: the layout's CPU or priority could not be had", None))
             continue
-        rows += [("  floor beside it", beside), ("  floor alone, before + after", _merge(before, after))]
-        around = _merge(beside, before, after)
+        alone = _merge(before, after)
+        if beside:
+            rows.append(("  floor beside it", beside))
+        rows.append(("  floor alone, before + after", alone))
+        around = _merge(beside, before, after) if beside else alone
         ratio = _ratio(st, around)
+        vs_beside = f"vs beside {_ratio(st, beside):.2f}, " if beside else ""
         rows.append((f"  misses {st['misses']} vs floor {around['misses']} in {around['count']} ticks: ratio "
-                     f"{ratio:.2f} (vs beside {_ratio(st, beside):.2f}, vs alone {_ratio(st, _merge(before, after)):.2f});"
+                     f"{ratio:.2f} ({vs_beside}vs alone {_ratio(st, alone):.2f});"
                      f" median - tick cost {st['median'] - fast['tick']['median']:+.1f} us; rows {recorded}, "
                      f"snapshots {snaps}", None))
         for note in res.notes:
