@@ -377,7 +377,9 @@ def main() -> None:
         print(f"{label:<40} {fm:>7.1f} {fs:>7.1f} {fm - fs:>7.1f}   {rm:>7.1f} {rs:>7.1f} {rm - rs:>7.1f}")
     print(f"(spin margin from the measured wake-up latency, the same for the runs and the floor; SCHED_FIFO "
           f"{'permitted' if fifo else 'NOT permitted: the bench rows ran at normal priority'}; medians are "
-          "histogram bin tops, ~9 % wide)")
+          "histogram bin tops, ~9 % wide;")
+    print(" the floor beside a run shares its CPUs, so it also costs the run's FMUs cache: at 10 kHz it raises "
+          "the bench row's median by several us, see RESULTS.md)")
     print(f"headline: real-time misses vs machine floor = {worst:.2f}")
 
 
