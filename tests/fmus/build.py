@@ -19,7 +19,7 @@ FMU_NAMES = (
     "Gain", "Integrator", "Counter", "Feedthrough", "Faulty", "FixedStep", "Loop",
     "Gain3", "Integrator3", "Feedthrough3", "Faulty3", "FixedStep3",
     "TireParams", "TableParams3", "Latch", "Latch3", "Substep3", "Repeat",
-    "BouncingBall", "VanDerPol", "TimeEvent", "BouncingBall3", "TimeEvent3",
+    "BouncingBall", "VanDerPol", "TimeEvent", "BouncingBall3", "TimeEvent3", "MassSpring",
 )
 
 
