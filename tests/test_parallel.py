@@ -130,3 +130,20 @@ def test_heavy_springs_give_bit_identical_results_in_every_layout(test_fmus, tmp
     xs = [float(r[col]) for r in rows[1:]]
     assert all(xs[i] == xs[i - 1] for i in range(1, len(xs)) if i % 10)
     assert all(xs[i] != xs[i - 1] for i in range(10, len(xs), 10))
+
+
+def test_a_spanning_slow_component_gets_a_worker_of_its_own_off_the_coordinator(test_fmus):
+    from orchestrator.engine.workers import assign_workers
+
+    plan = build_plan(_system([_spring(test_fmus, f"s{i}", 1) for i in range(2)]
+                              + [_spring(test_fmus, "slow", 1, rate=10)]
+                              + [_spring(test_fmus, f"s{i}", 1) for i in range(2, 4)], h=0.001, stop=0.1))
+    costs = {"s0": 50e3, "s1": 50e3, "slow": 3e6, "s2": 50e3, "s3": 50e3}  # ns; slow: 3 base steps
+    # by load per tick alone slow (300 us/tick) would share the coordinator with one spring;
+    # its 3 ms step can only span its 10 ms period on worker 1, alone there
+    assert assign_workers(plan, 2, costs) == [0, 0, 1, 0, 0]
+    assert assign_workers(plan, 3, costs) == [0, 2, 1, 0, 2]
+    # a slow component whose step fits in one base step is balanced like any other, by load
+    # per tick, largest first: slow (90 us/tick) -> 0, s0 -> 1, s1 -> 1 (100), s2 -> 0 (140), s3 -> 1
+    assert assign_workers(plan, 2, {**costs, "slow": 0.9e6}) == [1, 1, 0, 0, 1]
+    assert assign_workers(plan, 1, costs) == [0] * 5

@@ -69,7 +69,14 @@ def assign_workers(plan: SystemPlan, n_workers: int, costs: dict[str, float] | N
     """Worker index of every component: the SSP annotation's worker (1-based) where
     given, else greedy balancing (largest load first onto the least loaded worker) of
     the load per tick: the measured cost of one step (``costs``, ns) divided by the rate
-    multiple, or one step per rate multiple when nothing was measured."""
+    multiple, or one step per rate multiple when nothing was measured.
+
+    A rate-k component whose measured step costs more than one base step can only span
+    its period on a worker other than the coordinator (worker 0, which runs every tick's
+    hand-off: a long step there holds up the ticks behind it, tickloop.c), and only keeps
+    the other components' ticks on time if none share its worker. So, with more than one
+    worker, such spanning components go first, onto workers 1.. (least loaded first), and
+    the others are balanced over the workers holding no spanning component."""
     def load_of(i):
         c = plan.components[i]
         return (costs.get(c.name, 1.0) if costs else 1.0) / c.rate
@@ -81,8 +88,20 @@ def assign_workers(plan: SystemPlan, n_workers: int, costs: dict[str, float] | N
             w = min(max(c.worker, 1), n_workers) - 1
             out[i] = w
             load[w] += load_of(i)
-    for i in sorted((i for i in range(len(out)) if out[i] < 0), key=lambda i: -load_of(i)):
-        w = min(range(n_workers), key=lambda j: (load[j], j))
+    free = sorted((i for i in range(len(out)) if out[i] < 0), key=lambda i: -load_of(i))
+    base_ns = plan.base_step * 1e9
+    spanning = [i for i in free if n_workers > 1 and costs and plan.components[i].rate > 1
+                and costs.get(plan.components[i].name, 0.0) > base_ns]
+    for i in spanning:
+        w = min(range(1, n_workers), key=lambda j: (load[j], j))
+        out[i] = w
+        load[w] += load_of(i)
+    taken = {out[i] for i in spanning}
+    rest = [j for j in range(n_workers) if j not in taken] or list(range(n_workers))
+    for i in free:
+        if out[i] >= 0:
+            continue
+        w = min(rest, key=lambda j: (load[j], j))
         out[i] = w
         load[w] += load_of(i)
     return out
