@@ -81,7 +81,7 @@ def run(system: SystemStructure, workers: int, *, realtime=False, balance="rate"
                                     name=f"parbench{os.getpid()}{tag}w{workers}{int(realtime)}"))
     layout = next((n for n in res.notes if n.startswith("workers:")), "")
     return {"us_per_tick": res.wall_seconds / res.ticks * 1e6, "tick": res.stats["tick"], "layout": layout,
-            "costs": {c.name: res.stats[c.name]["mean"] for c in plan.components}}
+            "work": sum(res.stats[c.name]["mean"] / c.rate for c in plan.components)}  # us of steps per tick
 
 
 def fast_rows(label, system, repeats):
@@ -172,15 +172,17 @@ def main() -> None:
                f"{w1['tick']['median'] / w2['tick']['median']:>9.2f}   (Amdahl bound {bound:.2f}: chassis "
                f"{max(w1['work'].values()) / total:.0%} of the work)")
     out.append("")
-    out.append(f"{'real time, 1 ms base step':<46} {'ticks':>6} {'median':>8} {'p99':>8} {'p99.9':>8} {'misses':>7} "
-               f"{'floor':>6} {'ratio':>7}")
+    out.append(f"{'real time, 1 ms base step':<46} {'work':>6} {'ticks':>6} {'median':>8} {'p99':>8} {'p99.9':>8} "
+               f"{'misses':>7} {'floor':>6} {'ratio':>7}")
     for r in rows_rt:
         st, fl = r["tick"], r["floor"]
         floor_scaled = fl["misses"] / fl["count"] * st["count"]
-        out.append(f"{r['label']:<46} {st['count']:>6} {st['median']:>8.1f} {st['p99']:>8.1f} {st['p99.9']:>8.1f} "
+        out.append(f"{r['label']:<46} {r['work']:>6.0f} {st['count']:>6} {st['median']:>8.1f} {st['p99']:>8.1f} {st['p99.9']:>8.1f} "
                    f"{st['misses']:>7} {floor_scaled:>6.1f} {r['ratio']:>7.2f}")
         if r["layout"]:
             out.append(f"    {r['layout']}")
+    out.append("(work: the run's mean step costs per tick, us, all workers together: above the nominal figures when "
+               "other processes slow the FMUs; turnaround in us)")
     out.append(f"(floor: misses of the empty paced loop beside the run and in {burst:.0f} s bursts before and after "
                f"it, scaled to the run's ticks; ratio = run misses / floor misses (a floor of 0 counts as 1); "
                f"spin margin {spin_ns / 1e3:.0f} us)")

@@ -94,15 +94,15 @@ def test_massspring_refuses_zero_substeps_in_one_line(test_fmus):
 def _coupled(fmus, workers=None, *, slow_rate=10):
     """A ring of four heavy springs, each driven by the force its neighbour passes on (scaled
     by 0.3 and well damped, so the ring is stable: its loop gain is below 0.1): a -> slow ->
-    b -> c -> a. a, b and c step every tick, slow at k=slow_rate with a step far heavier than
-    theirs. Every layout exchanges values across workers at every tick, and the slow slave's
+    b -> c -> a. a, b and c step every tick, slow at k=slow_rate with a step of 150,000 RK4
+    sub-steps (about 3 ms, three base steps: on a worker of its own it spans its period). Every layout exchanges values across workers at every tick, and the slow slave's
     step spans its period."""
     w = workers or {}
     damped = {"c": 10.0}
     comps = [_spring(fmus, "a", 200, worker=w.get("a"), **damped),
              _spring(fmus, "b", 200, worker=w.get("b"), x0=-0.5, **damped),
              _spring(fmus, "c", 200, worker=w.get("c"), x0=0.25, **damped),
-             _spring(fmus, "slow", 20000, rate=slow_rate, worker=w.get("slow"), x0=0.0, v0=1.0, **damped)]
+             _spring(fmus, "slow", 150_000, rate=slow_rate, worker=w.get("slow"), x0=0.0, v0=1.0, **damped)]
     scaled = Transformation("linear", factor=0.3)
     cons = [Connection("a", "f", "slow", "u", scaled), Connection("slow", "f", "b", "u", scaled),
             Connection("b", "f", "c", "u", scaled), Connection("c", "f", "a", "u", scaled)]
