@@ -20,8 +20,9 @@ so every tick exchanges values between the workers.
                        Also with --balance auto (the previous run's step costs)
   vehicle              ssp_configs/vehicle.ssp (step steer) with a heavier chassis step
                        (chassis.max_substep = 10 us: 100 internal steps per 1 ms), 1 and 2
-                       workers, as fast as possible; its speed-up is bounded by its heaviest
-                       FMU (Amdahl: total work / the chassis' share), printed beside it
+                       workers, as fast as possible and in real time; its speed-up is
+                       bounded by its heaviest FMU (Amdahl: the total work over the larger of
+                       the chassis' share and the rest), printed beside it
 
 Real-time runs are measured beside the machine's own floor, the same way as
 benchmarks/realtime.py (the empty paced loop of benchmarks/pacer_floor.c beside the run and in
@@ -96,10 +97,11 @@ def fast_rows(label, system, repeats):
             "speedup_median": med[1] / med[2], "layout": got[2][-1]["layout"]}
 
 
-def rt_row(label, system, workers, seconds, burst, spin_ns, *, balance="rate", tag=""):
+def rt_row(label, runner, seconds, burst, spin_ns):
+    """``runner()`` (a real-time run) beside the floor, with bursts of the floor before and after."""
     before = pacer_floor(burst, spin_ns)()
     beside = pacer_floor(seconds, spin_ns)
-    r = run(system, workers, realtime=True, balance=balance, tag=tag)
+    r = runner()
     beside = beside()
     after = pacer_floor(burst, spin_ns)()
     around = _merge(beside, _merge(before, after))
@@ -107,7 +109,7 @@ def rt_row(label, system, workers, seconds, burst, spin_ns, *, balance="rate", t
     return r
 
 
-def vehicle(seconds: float, workers: int, max_substep: float) -> dict:
+def vehicle(seconds: float, workers: int, max_substep: float, *, realtime=False) -> dict:
     from orchestrator.engine.scenario import load_scenario
     from orchestrator.run import load_plan
 
@@ -115,10 +117,12 @@ def vehicle(seconds: float, workers: int, max_substep: float) -> dict:
     params = {**scenario.initial_inputs(), **dict(scenario.initial), "chassis.max_substep": max_substep}
     plan = load_plan(str(ROOT / "ssp_configs" / "vehicle.ssp"), stop_time=seconds, params=params)
     profiles = tuple((s.name, tuple(p), tuple(v), hold) for s, p, v, hold in scenario.profiles(plan))
-    res = run_plan(plan, RunOptions(workers=workers, balance="rate", profiles=profiles,
-                                    name=f"parveh{os.getpid()}w{workers}"))
+    res = run_plan(plan, RunOptions(workers=workers, balance="rate", profiles=profiles, realtime=realtime,
+                                    name=f"parveh{os.getpid()}w{workers}{int(realtime)}"))
     costs = {c.name: res.stats[c.name]["mean"] * res.stats[c.name]["count"] for c in plan.components}
-    return {"us_per_tick": res.wall_seconds / res.ticks * 1e6, "tick": res.stats["tick"], "work": costs}
+    layout = next((n for n in res.notes if n.startswith("workers:")), "")
+    return {"us_per_tick": res.wall_seconds / res.ticks * 1e6, "tick": res.stats["tick"], "busy": costs,
+            "layout": layout, "work": sum(costs.values()) / res.ticks}
 
 
 def main() -> None:
@@ -143,19 +147,25 @@ def main() -> None:
     build_tree(ROOT)
     veh = {w: vehicle(1.0 if q else 5.0, w, 1e-5) for w in (1, 2)}
     # -- real time, beside the floor
-    seconds, burst = (4.0, 1.0) if q else (20.0, 5.0)
+    seconds, burst = (2.5, 0.5) if q else (20.0, 5.0)
     spin_ns = rt.spin_margin_ns(PERIOD_NS)
     heavy = ring([spring(fmu, f"s{i}", subs(150)) for i in range(8)], seconds)
-    rows_rt = [rt_row(f"ring 8 x 150 us, {w} worker{'s' * (w > 1)}", heavy, w, seconds, burst, spin_ns) for w in (1, 2)]
+    rows_rt = [rt_row(f"ring 8 x 150 us, {w} worker{'s' * (w > 1)}", lambda w=w: run(heavy, w, realtime=True),
+                      seconds, burst, spin_ns) for w in (1, 2)]
 
     def rate_k(own: bool):
         comps = [spring(fmu, f"s{i}", subs(50), worker=1 if own else None) for i in range(4)]
         comps.insert(2, spring(fmu, "slow", subs(3000), rate=10, worker=2 if own else None))
         return ring(comps, seconds)
-    rows_rt += [rt_row("rate k: slow k=10 3 ms + 4 x 50 us, 1 worker", rate_k(False), 1, seconds, burst, spin_ns),
-                rt_row("rate k: slow on its own worker (2)", rate_k(True), 2, seconds, burst, spin_ns),
-                rt_row("rate k: 2 workers, --balance auto", rate_k(False), 2, seconds, burst, spin_ns,
-                       balance="auto", tag="auto")]
+    rows_rt += [rt_row("rate k: slow k=10 3 ms + 4 x 50 us, 1 worker", lambda: run(rate_k(False), 1, realtime=True),
+                       seconds, burst, spin_ns),
+                rt_row("rate k: slow on its own worker (2)", lambda: run(rate_k(True), 2, realtime=True),
+                       seconds, burst, spin_ns),
+                rt_row("rate k: 2 workers, --balance auto", lambda: run(rate_k(False), 2, realtime=True,
+                                                                      balance="auto", tag="auto"),
+                       seconds, burst, spin_ns)]
+    rows_rt += [rt_row(f"vehicle, chassis 100 substeps, {w} worker{'s' * (w > 1)}",
+                       lambda w=w: vehicle(seconds, w, 1e-5, realtime=True), seconds, burst, spin_ns) for w in (1, 2)]
 
     out.append(f"MassSpring: {ns_sub:.1f} ns per RK4 sub-step on this machine (calibrated in this run)")
     out.append("")
@@ -165,12 +175,13 @@ def main() -> None:
         out.append(f"{r['label']:<28} {r['best'][1]:>9.1f} {r['best'][2]:>9.1f} {r['speedup']:>9.2f} "
                    f"{r['median_tick'][1]:>8.1f} {r['median_tick'][2]:>8.1f} {r['speedup_median']:>9.2f}")
     w1, w2 = veh[1], veh[2]
-    total = sum(w1["work"].values())
-    bound = total / max(max(w1["work"].values()), total - max(w1["work"].values()))
+    total = sum(w1["busy"].values())
+    heaviest = max(w1["busy"].values())
+    bound = total / max(heaviest, total - heaviest)
     out.append(f"{'vehicle, chassis 100 substeps':<28} {w1['us_per_tick']:>9.1f} {w2['us_per_tick']:>9.1f} "
                f"{w1['us_per_tick'] / w2['us_per_tick']:>9.2f} {w1['tick']['median']:>8.1f} {w2['tick']['median']:>8.1f} "
                f"{w1['tick']['median'] / w2['tick']['median']:>9.2f}   (Amdahl bound {bound:.2f}: chassis "
-               f"{max(w1['work'].values()) / total:.0%} of the work)")
+               f"{heaviest / total:.0%} of the work)")
     out.append("")
     out.append(f"{'real time, 1 ms base step':<46} {'work':>6} {'ticks':>6} {'median':>8} {'p99':>8} {'p99.9':>8} "
                f"{'misses':>7} {'floor':>6} {'ratio':>7}")

@@ -469,8 +469,29 @@ static inline bool commits_at(const engine_t *e, const slave_t *s, int64_t n) {
     return n >= s->k && n % s->k == 0 && n <= e->n_end;
 }
 
+/* How early a coordinator wakes before a remote step should end (as fast as possible; paced
+ * runs use the real-time spin margin): about twice the 90th percentile of the timer wake-up
+ * latency measured on the project's VMs (rt.spin_margin_ns: 59 us) */
+#define PREDICTED_WAKE_EARLY_NS 60000
+
+/* Coordinator waiting for worker w: how long until the step w is in should end (its
+ * start plus that slave's last cost, from the shared statistics rows), in ns; <= 0 when
+ * w is in no step or its cost is not known (no shared statistics, a first step). A racy
+ * read is harmless: a wrong guess only moves when the waiter sleeps, never what it sees. */
+static int64_t step_remaining_ns(const engine_t *e, int w, int64_t now) {
+    const wslot_t *ws = &e->sync->w[w];
+    int64_t started = ws->step_started_ns;
+    int32_t i = ws->cur_slave;
+    if (!started || !e->stats || i < 0 || i >= e->n_slaves || e->s[i].inst) return 0;
+    return started + e->stats[1 + i].last - now;
+}
+
 /* Coordinator: wait until worker w has made its commits of tick n, or reports that one of
- * its slaves ended the simulation at a tick <= n (its commit then waits for end_go). */
+ * its slaves ended the simulation at a tick <= n (its commit then waits for end_go).
+ * Spins for spin_ns, then sleeps on the futex; while w is in a step of known cost the
+ * sleep ends a wake-up latency before that step should end, and the spin starts again there, so
+ * a commit landing on time is seen at once instead of after a futex wake-up (tens of us
+ * on a VM, on the critical path of every tick: measured in benchmarks/parallel.py). */
 static int wait_commit_or_end(engine_t *e, int w, int64_t n) {
     sync_t *y = e->sync;
     volatile int64_t *done = &y->w[w].done, *end = &y->w[w].end_tick;
@@ -482,12 +503,19 @@ static int wait_commit_or_end(engine_t *e, int w, int64_t n) {
         if (y->stop) return -1;
         for (int v = 0; v < e->n_workers; v++)
             if (y->w[v].state == TL_WORKER_FAILED || y->w[v].state == TL_WORKER_TERMINATED) return -1;
-        if (now_ns() < spin_until) continue;
+        int64_t t = now_ns();
+        if (t < spin_until) continue;
+        int64_t timeout = 2000000, remaining = e->spin_ns > 0 ? step_remaining_ns(e, w, t) : 0;
+        /* wake early by the wake-up latency: the real-time margin when paced, else a default */
+        int64_t early = y->rt_period > 0 ? y->rt_spin : PREDICTED_WAKE_EARLY_NS;
+        bool predicted = remaining > early + e->spin_ns;
+        if (predicted && remaining - early < timeout) timeout = remaining - early;
         int32_t seen = __atomic_load_n(&y->done_futex, __ATOMIC_SEQ_CST);
         __atomic_fetch_add(&y->done_waiters, 1, __ATOMIC_SEQ_CST);
         if (__atomic_load_n(done, __ATOMIC_ACQUIRE) < n && __atomic_load_n(end, __ATOMIC_ACQUIRE) <= 0 && !y->stop)
-            futex_wait(&y->done_futex, seen, 2000000);
+            futex_wait(&y->done_futex, seen, timeout);
         __atomic_fetch_sub(&y->done_waiters, 1, __ATOMIC_SEQ_CST);
+        if (predicted) spin_until = now_ns() + early + e->spin_ns;
     }
 }
 
