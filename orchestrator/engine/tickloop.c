@@ -446,9 +446,56 @@ void tl_set_sync(engine_t *e, sync_t *y, int32_t me, int32_t n_workers, int64_t 
         if (e->s[i].inst) e->s[i].worker = me;
 }
 
-/* Wait until *value >= target, or stop / a failed worker. Returns 0, or -1 to give up. */
+/* How early a waiter wakes before another worker's step should end (as fast as possible;
+ * paced runs use the real-time spin margin): about twice the 90th percentile of the timer
+ * wake-up latency measured on the project's VMs (rt.spin_margin_ns: 59 us) */
+#define PREDICTED_WAKE_EARLY_NS 60000
+
+static inline bool due(const engine_t *e, const slave_t *s, int64_t n);
+
+/* Waiting for worker w: how long until w should be through the steps of its current tick
+ * (the current step's start plus its slave's last cost, plus the last cost of each of w's
+ * slaves due at that tick after it: slaves step in index order), from the shared
+ * statistics rows, in ns; <= 0 when w is in no step or a cost is not known (no shared
+ * statistics, a first step). A racy read is harmless: a wrong guess only moves when the
+ * waiter sleeps, never what it sees. */
+static int64_t step_remaining_ns(const engine_t *e, int w, int64_t now) {
+    const wslot_t *ws = &e->sync->w[w];
+    int64_t started = ws->step_started_ns, tick = ws->cur_tick;
+    int32_t i = ws->cur_slave;
+    if (!started || !e->stats || i < 0 || i >= e->n_slaves || e->s[i].inst) return 0;
+    int64_t left = started + e->stats[1 + i].last - now;
+    for (int j = i + 1; j < e->n_slaves; j++) {
+        const slave_t *s = &e->s[j];
+        if (s->worker == w && !s->inst && due(e, s, tick)) {
+            if (e->stats[1 + j].last <= 0) return 0;
+            left += e->stats[1 + j].last;
+        }
+    }
+    return left;
+}
+
+/* The futex timeout of a waiter on worker w (w < 0: none) at time t: the default 2 ms, or,
+ * while w is in a step of known cost, until a wake-up latency before that step should end;
+ * *early is then set to that latency (the waiter spins again from its wake-up for that long
+ * plus spin_ns), else to -1. So a hand-off landing on time is seen spinning, not after a
+ * futex wake-up (tens of us on a VM, on the critical path of every tick: see
+ * benchmarks/RESULTS.md, parallel.py). Not with spin_ns 0 (workers sharing a core). */
+static int64_t wait_timeout_ns(const engine_t *e, int w, int64_t t, int64_t *early) {
+    *early = -1;
+    if (w < 0 || e->spin_ns <= 0) return 2000000;
+    int64_t lead = e->sync->rt_period > 0 ? e->sync->rt_spin : PREDICTED_WAKE_EARLY_NS;
+    int64_t remaining = step_remaining_ns(e, w, t);
+    if (remaining <= lead + e->spin_ns) return 2000000;
+    *early = lead;
+    return remaining - lead < 2000000 ? remaining - lead : 2000000;
+}
+
+/* Wait until *value >= target, or stop / a failed worker. Returns 0, or -1 to give up.
+ * predict: the worker that will move *value (its steps time the sleep, see
+ * wait_timeout_ns), or -1. */
 static int wait_ge(engine_t *e, volatile int64_t *value, int64_t target, volatile int32_t *futex,
-                   volatile int32_t *waiters, bool watch_workers) {
+                   volatile int32_t *waiters, bool watch_workers, int predict) {
     sync_t *y = e->sync;
     int64_t spin_until = now_ns() + e->spin_ns;
     for (;;) {
@@ -457,11 +504,14 @@ static int wait_ge(engine_t *e, volatile int64_t *value, int64_t target, volatil
         if (watch_workers)
             for (int w = 0; w < e->n_workers; w++)
                 if (y->w[w].state == TL_WORKER_FAILED || y->w[w].state == TL_WORKER_TERMINATED) return -1;
-        if (now_ns() < spin_until) continue;
+        int64_t t = now_ns(), early;
+        if (t < spin_until) continue;
+        int64_t timeout = wait_timeout_ns(e, predict, t, &early);
         int32_t seen = __atomic_load_n(futex, __ATOMIC_SEQ_CST);
         __atomic_fetch_add(waiters, 1, __ATOMIC_SEQ_CST);
-        if (__atomic_load_n(value, __ATOMIC_ACQUIRE) < target && !y->stop) futex_wait(futex, seen, 2000000);
+        if (__atomic_load_n(value, __ATOMIC_ACQUIRE) < target && !y->stop) futex_wait(futex, seen, timeout);
         __atomic_fetch_sub(waiters, 1, __ATOMIC_SEQ_CST);
+        if (early >= 0) spin_until = now_ns() + early + e->spin_ns;
     }
 }
 
@@ -469,29 +519,9 @@ static inline bool commits_at(const engine_t *e, const slave_t *s, int64_t n) {
     return n >= s->k && n % s->k == 0 && n <= e->n_end;
 }
 
-/* How early a coordinator wakes before a remote step should end (as fast as possible; paced
- * runs use the real-time spin margin): about twice the 90th percentile of the timer wake-up
- * latency measured on the project's VMs (rt.spin_margin_ns: 59 us) */
-#define PREDICTED_WAKE_EARLY_NS 60000
-
-/* Coordinator waiting for worker w: how long until the step w is in should end (its
- * start plus that slave's last cost, from the shared statistics rows), in ns; <= 0 when
- * w is in no step or its cost is not known (no shared statistics, a first step). A racy
- * read is harmless: a wrong guess only moves when the waiter sleeps, never what it sees. */
-static int64_t step_remaining_ns(const engine_t *e, int w, int64_t now) {
-    const wslot_t *ws = &e->sync->w[w];
-    int64_t started = ws->step_started_ns;
-    int32_t i = ws->cur_slave;
-    if (!started || !e->stats || i < 0 || i >= e->n_slaves || e->s[i].inst) return 0;
-    return started + e->stats[1 + i].last - now;
-}
-
 /* Coordinator: wait until worker w has made its commits of tick n, or reports that one of
  * its slaves ended the simulation at a tick <= n (its commit then waits for end_go).
- * Spins for spin_ns, then sleeps on the futex; while w is in a step of known cost the
- * sleep ends a wake-up latency before that step should end, and the spin starts again there, so
- * a commit landing on time is seen at once instead of after a futex wake-up (tens of us
- * on a VM, on the critical path of every tick: measured in benchmarks/parallel.py). */
+ * Spins for spin_ns, then sleeps on the futex, timed by w's step (wait_timeout_ns). */
 static int wait_commit_or_end(engine_t *e, int w, int64_t n) {
     sync_t *y = e->sync;
     volatile int64_t *done = &y->w[w].done, *end = &y->w[w].end_tick;
@@ -503,19 +533,15 @@ static int wait_commit_or_end(engine_t *e, int w, int64_t n) {
         if (y->stop) return -1;
         for (int v = 0; v < e->n_workers; v++)
             if (y->w[v].state == TL_WORKER_FAILED || y->w[v].state == TL_WORKER_TERMINATED) return -1;
-        int64_t t = now_ns();
+        int64_t t = now_ns(), early;
         if (t < spin_until) continue;
-        int64_t timeout = 2000000, remaining = e->spin_ns > 0 ? step_remaining_ns(e, w, t) : 0;
-        /* wake early by the wake-up latency: the real-time margin when paced, else a default */
-        int64_t early = y->rt_period > 0 ? y->rt_spin : PREDICTED_WAKE_EARLY_NS;
-        bool predicted = remaining > early + e->spin_ns;
-        if (predicted && remaining - early < timeout) timeout = remaining - early;
+        int64_t timeout = wait_timeout_ns(e, w, t, &early);
         int32_t seen = __atomic_load_n(&y->done_futex, __ATOMIC_SEQ_CST);
         __atomic_fetch_add(&y->done_waiters, 1, __ATOMIC_SEQ_CST);
         if (__atomic_load_n(done, __ATOMIC_ACQUIRE) < n && __atomic_load_n(end, __ATOMIC_ACQUIRE) <= 0 && !y->stop)
             futex_wait(&y->done_futex, seen, timeout);
         __atomic_fetch_sub(&y->done_waiters, 1, __ATOMIC_SEQ_CST);
-        if (predicted) spin_until = now_ns() + early + e->spin_ns;
+        if (early >= 0) spin_until = now_ns() + early + e->spin_ns;
     }
 }
 
@@ -872,7 +898,7 @@ static bool ended_at(engine_t *e, int64_t n) {
         for (int w = 0; w < e->n_workers; w++) {
             int64_t m = __atomic_load_n(&y->w[w].end_tick, __ATOMIC_ACQUIRE);
             if (w != e->me && m > 0 && m <= best)
-                if (wait_ge(e, &y->w[w].done, m, &y->done_futex, &y->done_waiters, false)) break;
+                if (wait_ge(e, &y->w[w].done, m, &y->done_futex, &y->done_waiters, false, -1)) break;
         }
     }
     e->fail_slave = who;
@@ -1177,7 +1203,7 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
             /* the tick a slave of ours ended at: committed once the coordinator says so
              * (end_go), having put the store back to that tick if it had gone past it */
             bool at_end = e->end_tick > 0 && n == e->end_tick;
-            if (wait_ge(e, at_end ? &y->end_go : &y->go, at_end ? n : n - 1, &y->go_futex, &y->go_waiters, false))
+            if (wait_ge(e, at_end ? &y->end_go : &y->go, at_end ? n : n - 1, &y->go_futex, &y->go_waiters, false, -1))
                 return TL_RUN_FAILED;
             tl_commit(e, n);
             __atomic_store_n(&me->done, n, __ATOMIC_RELEASE);
@@ -1195,7 +1221,7 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
         if (y->rt_period > 0 && __atomic_load_n(&y->go, __ATOMIC_ACQUIRE) < n) {
             sleep_until(y->rt_wall0 + (n - y->rt_n0) * y->rt_period - y->rt_spin);
         }
-        if (wait_ge(e, &y->go, n, &y->go_futex, &y->go_waiters, false)) return TL_RUN_FAILED;
+        if (wait_ge(e, &y->go, n, &y->go_futex, &y->go_waiters, false, 0)) return TL_RUN_FAILED; /* 0 releases */
         if ((n & 1023) == 0) step_clock_refine(e, now_ns()); /* no monotonic read per tick here */
         int64_t clock = step_clock(e);
         for (int i = 0; i < e->n_slaves; i++) {
