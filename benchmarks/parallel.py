@@ -9,7 +9,10 @@ so every tick exchanges values between the workers.
   as fast as possible  rings of 8 springs at 50 us and at 200 us per step, 1 and 2 workers,
                        interleaved repeats; wall time per tick (stepping only) is the best of
                        the repeats (the run least disturbed by the other processes of this
-                       machine); the median tick turnaround is beside it
+                       machine); the median and the fastest tick are beside it, and the
+                       machine's own floor for the same work: the two halves of the ring as
+                       two independent runs at the same time (what 2 cores give this minute
+                       with no hand-off at all)
   real time (1 ms)     a ring of 8 springs at 150 us per step: 1.2 ms of work per tick, which
                        1 worker cannot do in a 1 ms period and 2 workers can (0.6 ms each)
   rate k               a slow spring at k=10 costing 3 ms per step on a worker of its own,
@@ -85,16 +88,43 @@ def run(system: SystemStructure, workers: int, *, realtime=False, balance="rate"
             "work": sum(res.stats[c.name]["mean"] / c.rate for c in plan.components)}  # us of steps per tick
 
 
-def fast_rows(label, system, repeats):
-    """Best-of-repeats wall time per tick and the median tick, 1 and 2 workers interleaved."""
+def _half(system, which, barrier, queue):
+    barrier.wait()
+    queue.put((which, run(system, 1, tag=f"half{which}")["us_per_tick"]))
+
+
+def independent_halves(halves) -> float:
+    """The machine's own 2-core floor for the same work: the two halves of the system as two
+    independent 1-worker runs at the same time (no hand-off between them); the slower one's
+    wall time per tick."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    barrier, queue = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_half, args=(h, i, barrier, queue)) for i, h in enumerate(halves)]
+    for p in procs:
+        p.start()
+    got = [queue.get(timeout=600) for _ in procs]
+    for p in procs:
+        p.join()
+    return max(t for _, t in got)
+
+
+def fast_rows(label, system, halves, repeats):
+    """Best-of-repeats wall time per tick, the median and the fastest tick, 1 and 2 workers
+    and the machine's floor (two independent halves at once), interleaved."""
     got = {1: [], 2: []}
+    floor = []
     for _ in range(repeats):
         for w in (1, 2):
             got[w].append(run(system, w))
+        floor.append(independent_halves(halves))
     best = {w: min(r["us_per_tick"] for r in got[w]) for w in got}
     med = {w: statistics.median(r["tick"]["median"] for r in got[w]) for w in got}
+    fastest = {w: min(r["tick"]["min"] for r in got[w]) for w in got}
     return {"label": label, "best": best, "median_tick": med, "speedup": best[1] / best[2],
-            "speedup_median": med[1] / med[2], "layout": got[2][-1]["layout"]}
+            "speedup_median": med[1] / med[2], "speedup_min": fastest[1] / fastest[2],
+            "floor_speedup": best[1] / min(floor), "layout": got[2][-1]["layout"]}
 
 
 def rt_row(label, runner, seconds, burst, spin_ns):
@@ -138,16 +168,19 @@ def main() -> None:
 
     out = []
     # -- as fast as possible
-    ticks, repeats = (1000, 3) if q else (5000, 5)
-    fast = [fast_rows(f"ring of 8 x {us} us", ring([spring(fmu, f"s{i}", subs(us)) for i in range(8)], ticks * H),
-                      repeats) for us in (50, 200)]
+    ticks, repeats = (800, 3) if q else (5000, 5)
+    fast = []
+    for us in (50, 200):
+        springs = [spring(fmu, f"s{i}", subs(us)) for i in range(8)]
+        halves = [ring(springs[:4], ticks * H), ring(springs[4:], ticks * H)]
+        fast.append(fast_rows(f"ring of 8 x {us} us", ring(springs, ticks * H), halves, repeats))
     # -- vehicle, heavier chassis
     from orchestrator.fmubuild import build_tree
 
     build_tree(ROOT)
     veh = {w: vehicle(1.0 if q else 5.0, w, 1e-5) for w in (1, 2)}
     # -- real time, beside the floor
-    seconds, burst = (2.5, 0.5) if q else (20.0, 5.0)
+    seconds, burst = (2.0, 0.5) if q else (20.0, 5.0)
     spin_ns = rt.spin_margin_ns(PERIOD_NS)
     heavy = ring([spring(fmu, f"s{i}", subs(150)) for i in range(8)], seconds)
     rows_rt = [rt_row(f"ring 8 x 150 us, {w} worker{'s' * (w > 1)}", lambda w=w: run(heavy, w, realtime=True),
@@ -170,10 +203,11 @@ def main() -> None:
     out.append(f"MassSpring: {ns_sub:.1f} ns per RK4 sub-step on this machine (calibrated in this run)")
     out.append("")
     out.append(f"{'as fast as possible':<28} {'1 worker':>9} {'2 workers':>9} {'speed-up':>9} {'med 1':>8} "
-               f"{'med 2':>8} {'speed-up':>9}   [us per tick: best of {repeats} wall | median tick]")
+               f"{'med 2':>8} {'speed-up':>9} {'fastest':>8} {'floor':>6}")
     for r in fast:
         out.append(f"{r['label']:<28} {r['best'][1]:>9.1f} {r['best'][2]:>9.1f} {r['speedup']:>9.2f} "
-                   f"{r['median_tick'][1]:>8.1f} {r['median_tick'][2]:>8.1f} {r['speedup_median']:>9.2f}")
+                   f"{r['median_tick'][1]:>8.1f} {r['median_tick'][2]:>8.1f} {r['speedup_median']:>9.2f} "
+                   f"{r['speedup_min']:>8.2f} {r['floor_speedup']:>6.2f}")
     w1, w2 = veh[1], veh[2]
     total = sum(w1["busy"].values())
     heaviest = max(w1["busy"].values())
@@ -182,6 +216,10 @@ def main() -> None:
                f"{w1['us_per_tick'] / w2['us_per_tick']:>9.2f} {w1['tick']['median']:>8.1f} {w2['tick']['median']:>8.1f} "
                f"{w1['tick']['median'] / w2['tick']['median']:>9.2f}   (Amdahl bound {bound:.2f}: chassis "
                f"{heaviest / total:.0%} of the work)")
+    out.append(f"(us per tick: wall time, best of {repeats} runs; med: median tick turnaround (histogram bins about "
+               "9 % wide); fastest: speed-up of the fastest tick of any run, the tick least disturbed; floor: the "
+               "speed-up this machine gave in the same minutes for the same work with no hand-off at all, the two "
+               "halves of the ring as two independent 1-worker runs at once)")
     out.append("")
     out.append(f"{'real time, 1 ms base step':<46} {'work':>6} {'ticks':>6} {'median':>8} {'p99':>8} {'p99.9':>8} "
                f"{'misses':>7} {'floor':>6} {'ratio':>7}")
@@ -194,7 +232,7 @@ def main() -> None:
             out.append(f"    {r['layout']}")
     out.append("(work: the run's mean step costs per tick, us, all workers together: above the nominal figures when "
                "other processes slow the FMUs; turnaround in us)")
-    out.append(f"(floor: misses of the empty paced loop beside the run and in {burst:.0f} s bursts before and after "
+    out.append(f"(floor: misses of the empty paced loop beside the run and in {burst:.1f} s bursts before and after "
                f"it, scaled to the run's ticks; ratio = run misses / floor misses (a floor of 0 counts as 1); "
                f"spin margin {spin_ns / 1e3:.0f} us)")
     print("\n".join(out))
