@@ -18,7 +18,9 @@ any assignment of components to workers.
 
 Hand-off: spin for ``spin_us`` then sleep on a futex (tickloop.c, wait_ge); chosen
 from measurement (benchmarks/rtdb.py): a pure spin is fastest while every process has
-a core of its own, and a trap as soon as processes outnumber cores.
+a core of its own, and a trap as soon as processes outnumber cores. While the awaited
+worker is in steps of known cost, the sleep ends shortly before they should end and the
+spin starts again there (tickloop.c, wait_timeout_ns; benchmarks/parallel.py).
 """
 from __future__ import annotations
 
