@@ -23,7 +23,8 @@ from fmpy.fmi3 import FMU3Slave, fmi3Boolean, fmi3Float64
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
-FMI2_NAMES = ["Gain", "Integrator", "Counter", "Feedthrough", "Faulty", "FixedStep", "Loop", "TireParams", "Latch", "Repeat"]
+FMI2_NAMES = ["Gain", "Integrator", "Counter", "Feedthrough", "Faulty", "FixedStep", "Loop", "TireParams", "Latch", "Repeat",
+              "MassSpring"]
 FMI3_NAMES = ["Gain3", "Integrator3", "Feedthrough3", "Faulty3", "FixedStep3", "TableParams3", "Latch3", "Substep3"]
 ME_NAMES = ["BouncingBall", "VanDerPol", "TimeEvent", "BouncingBall3", "TimeEvent3"]  # Model Exchange only
 #   (FMI 2.0; the *3 ones FMI 3.0), run in tests/test_model_exchange.py
