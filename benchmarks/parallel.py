@@ -7,9 +7,9 @@ machine. Springs are coupled in a ring (each one's force, scaled by 0.3, drives 
 so every tick exchanges values between the workers.
 
   as fast as possible  rings of 8 springs at 50 us and at 200 us per step, 1 and 2 workers,
-                       interleaved repeats; wall time per tick (stepping only) is the best of
-                       the repeats (the run least disturbed by the other processes of this
-                       machine); the median and the fastest tick are beside it, and the
+                       many short interleaved runs; wall time per tick (stepping only) is
+                       the best of them (the run least disturbed by the other processes of
+                       this machine); the median and the fastest tick are beside it, and the
                        machine's own floor for the same work: the two halves of the ring as
                        two independent runs at the same time (what 2 cores give this minute
                        with no hand-off at all)
@@ -73,10 +73,11 @@ def ring(comps, seconds: float) -> SystemStructure:
 
 
 def calibrate(fmu) -> float:
-    """ns per RK4 sub-step of MassSpring on this machine (mean over 500 steps of 10,000)."""
+    """ns per RK4 sub-step of MassSpring on this machine: the fastest of 500 steps of 10,000
+    (the step no other process interrupted; a mean would carry this minute's load)."""
     plan = build_plan(ring([spring(fmu, "cal", 10_000)], 0.5))
     res = run_plan(plan, RunOptions(workers=0, rtdb=False))
-    return res.stats["cal"]["mean"] * 1e3 / 10_000
+    return res.stats["cal"]["min"] * 1e3 / 10_000
 
 
 def run(system: SystemStructure, workers: int, *, realtime=False, balance="rate", tag="") -> dict:
@@ -168,7 +169,8 @@ def main() -> None:
 
     out = []
     # -- as fast as possible
-    ticks, repeats = (800, 3) if q else (5000, 5)
+    # many short runs: on a shared machine the best of them is the one least disturbed
+    ticks, repeats = (300, 5) if q else (1000, 15)
     fast = []
     for us in (50, 200):
         springs = [spring(fmu, f"s{i}", subs(us)) for i in range(8)]
