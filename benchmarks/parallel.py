@@ -13,8 +13,8 @@ so every tick exchanges values between the workers.
                        machine's own floor for the same work: the two halves of the ring as
                        two independent runs at the same time (what 2 cores give this minute
                        with no hand-off at all)
-  real time (1 ms)     a ring of 8 springs at 150 us per step: 1.2 ms of work per tick, which
-                       1 worker cannot do in a 1 ms period and 2 workers can (0.6 ms each)
+  real time (1 ms)     a ring of 8 springs at 130 us per step: 1.04 ms of work per tick, which
+                       1 worker cannot do in a 1 ms period and 2 workers can (0.52 ms each)
   rate k               a slow spring at k=10 costing 3 ms per step on a worker of its own,
                        4 springs at 50 us at k=1 on the other, 1 ms base step in real time:
                        the slow step spans its 10 ms period, which only the hand-off of
@@ -80,18 +80,18 @@ def calibrate(fmu) -> float:
     return res.stats["cal"]["min"] * 1e3 / 10_000
 
 
-def run(system: SystemStructure, workers: int, *, realtime=False, balance="rate", tag="") -> dict:
+def run(system: SystemStructure, workers: int, *, realtime=False, balance="rate", tag="", cpus=()) -> dict:
     plan = build_plan(system)
-    res = run_plan(plan, RunOptions(workers=workers, realtime=realtime, balance=balance,
+    res = run_plan(plan, RunOptions(workers=workers, realtime=realtime, balance=balance, cpus=tuple(cpus),
                                     name=f"parbench{os.getpid()}{tag}w{workers}{int(realtime)}"))
     layout = next((n for n in res.notes if n.startswith("workers:")), "")
     return {"us_per_tick": res.wall_seconds / res.ticks * 1e6, "tick": res.stats["tick"], "layout": layout,
             "work": sum(res.stats[c.name]["mean"] / c.rate for c in plan.components)}  # us of steps per tick
 
 
-def _half(system, which, barrier, queue):
+def _half(system, which, cpu, barrier, queue):
     barrier.wait()
-    queue.put((which, run(system, 1, tag=f"half{which}")["us_per_tick"]))
+    queue.put((which, run(system, 1, tag=f"half{which}", cpus=(cpu,))["us_per_tick"]))
 
 
 def independent_halves(halves) -> float:
@@ -102,7 +102,8 @@ def independent_halves(halves) -> float:
 
     ctx = mp.get_context("fork")
     barrier, queue = ctx.Barrier(2), ctx.Queue()
-    procs = [ctx.Process(target=_half, args=(h, i, barrier, queue)) for i, h in enumerate(halves)]
+    cpus = sorted(os.sched_getaffinity(0))  # each half's worker on a core of its own, as the 2 workers are
+    procs = [ctx.Process(target=_half, args=(h, i, cpus[i % len(cpus)], barrier, queue)) for i, h in enumerate(halves)]
     for p in procs:
         p.start()
     got = [queue.get(timeout=600) for _ in procs]
@@ -184,8 +185,8 @@ def main() -> None:
     # -- real time, beside the floor
     seconds, burst = (2.0, 0.5) if q else (20.0, 5.0)
     spin_ns = rt.spin_margin_ns(PERIOD_NS)
-    heavy = ring([spring(fmu, f"s{i}", subs(150)) for i in range(8)], seconds)
-    rows_rt = [rt_row(f"ring 8 x 150 us, {w} worker{'s' * (w > 1)}", lambda w=w: run(heavy, w, realtime=True),
+    heavy = ring([spring(fmu, f"s{i}", subs(130)) for i in range(8)], seconds)
+    rows_rt = [rt_row(f"ring 8 x 130 us, {w} worker{'s' * (w > 1)}", lambda w=w: run(heavy, w, realtime=True),
                       seconds, burst, spin_ns) for w in (1, 2)]
 
     def rate_k(own: bool):
