@@ -29,8 +29,9 @@ def set_process_cpus(cpus) -> None:
 
 def keep_off_realtime(db) -> str | None:
     """Move this process off the CPUs of ``db``'s real-time workers, if the run pinned
-    them and this process may use other CPUs. Returns a one-line note of the move, or
-    None when nothing changed (no pinned workers, or no other CPU allowed)."""
+    them and this process may use other CPUs, until ``db.close()`` (which gives the
+    process its CPUs back). Returns a one-line note of the move, or None when nothing
+    changed (no pinned workers, or no other CPU allowed)."""
     if not hasattr(os, "sched_getaffinity"):
         return None
     workers = set(db.realtime_cpus)
@@ -44,4 +45,5 @@ def keep_off_realtime(db) -> str | None:
         set_process_cpus(rest)
     except OSError as exc:
         return f"could not move off the real-time workers' CPUs {sorted(workers)} ({exc.strerror})"
+    db._cpus_before = mine  # Database.close() gives them back (a client may live inside a longer process)
     return f"on CPUs {','.join(map(str, sorted(rest)))}, off the real-time workers' {','.join(map(str, sorted(workers)))}"

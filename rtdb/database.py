@@ -741,6 +741,14 @@ class Database:
         if self._closed:
             return
         self._closed = True
+        before = getattr(self, "_cpus_before", None)
+        if before:  # rtdb.cpus.keep_off_realtime moved this process while attached
+            from rtdb.cpus import set_process_cpus
+
+            try:
+                set_process_cpus(before)
+            except OSError:
+                pass
         if self.owner and self.path:
             try:
                 os.unlink(self.path)

@@ -64,3 +64,20 @@ def test_fmus() -> dict[str, Path]:
     from tests.fmus.build import build_test_fmus
 
     return build_test_fmus(TEST_FMU_DIR)
+
+
+@pytest.fixture(autouse=True)
+def _cpus_unchanged():
+    """Hermetic: a test leaves this process on the CPUs it found (a client that keeps off a
+    run's real-time cores inside the test process must give them back at close)."""
+    import os
+
+    if not hasattr(os, "sched_getaffinity"):
+        yield
+        return
+    before = os.sched_getaffinity(0)
+    yield
+    after = os.sched_getaffinity(0)
+    if after != before:
+        os.sched_setaffinity(0, before)
+        pytest.fail(f"the test left this process on CPUs {sorted(after)} (it had {sorted(before)})")

@@ -15,6 +15,8 @@ import time
 
 import pytest
 
+import rtdb
+
 from tests.test_run_control import _start, _system
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "sched_getaffinity") or len(os.sched_getaffinity(0)) < 2,
@@ -75,7 +77,9 @@ def test_a_client_moves_every_thread_off_the_workers_cpus(tmp_path, test_fmus):
         print(keep_off_realtime(db), flush=True)
         print("ready", flush=True)
         sys.stdin.readline()
-        stop.set(); t.join(); db.close()
+        db.close()  # gives the process its CPUs back
+        print(",".join(map(str, sorted(os.sched_getaffinity(0)))), flush=True)
+        stop.set(); t.join()
         """)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         note = client.stdout.readline().strip()
@@ -83,8 +87,12 @@ def test_a_client_moves_every_thread_off_the_workers_cpus(tmp_path, test_fmus):
         assert f"off the real-time workers' {worker_cpu}" in note
         threads = _cpus_of_threads(client.pid)
         assert len(threads) >= 2 and all(cpus == rest for cpus in threads.values()), threads
+        back = client.communicate("\n", timeout=30)[0].strip()
+        assert back == ",".join(map(str, allowed)), back
     finally:
-        client.communicate("\n", timeout=30)
+        if client.poll() is None:
+            client.kill()
+            client.communicate()
         db.stop()
         proc.communicate(timeout=30)
         db.close()
@@ -99,6 +107,30 @@ def test_as_fast_as_possible_nothing_is_published_and_nobody_moves(tmp_path, tes
 
         assert keep_off_realtime(db) is None
     finally:
+        db.stop()
+        proc.communicate(timeout=30)
+        db.close()
+
+
+def test_an_attached_client_gives_its_cpus_back_at_close(tmp_path, test_fmus):
+    """A client living inside a longer process (a test session, a bench script) is only
+    moved while it is attached."""
+    from rtdb.cpus import keep_off_realtime
+
+    allowed = os.sched_getaffinity(0)
+    worker_cpu = sorted(allowed)[-1]
+    ssd = _system(tmp_path, test_fmus, "cpuback", stop=1e9)
+    proc, db, name = _start(ssd, "--realtime", "--stop-time", "none", "--cpus", worker_cpu)
+    try:
+        client = rtdb.attach(name)
+        try:
+            assert keep_off_realtime(client) is not None
+            assert os.sched_getaffinity(0) == allowed - {worker_cpu}
+        finally:
+            client.close()
+        assert os.sched_getaffinity(0) == allowed
+    finally:
+        os.sched_setaffinity(0, allowed)
         db.stop()
         proc.communicate(timeout=30)
         db.close()

@@ -516,8 +516,12 @@ class Bench:
         self._store = TraceStore(cat, names)
 
     @classmethod
-    def attach(cls, name: str, *, trace=None, out_dir: str | None = None, resolution: float = 0.01) -> "Bench":
-        """Drive a system already running under ``name`` (rtcosim run ... --name NAME)."""
+    def attach(cls, name: str, *, trace=None, out_dir: str | None = None, resolution: float = 0.01,
+               keep_off_realtime: bool = False) -> "Bench":
+        """Drive a system already running under ``name`` (rtcosim run ... --name NAME).
+        ``keep_off_realtime``: while attached, this process (every thread) keeps off the
+        CPUs of the run's real-time workers (rtdb.cpus), as the CLI clients do; its CPU
+        set comes back at close()."""
         self = cls.__new__(cls)
         self._init_common(out_dir, resolution)
         self.owned = False
@@ -527,9 +531,10 @@ class Bench:
             self._db = rtdb.attach(name)
         except rtdb.RtdbError as exc:
             raise BenchError(f"attach {name}: {exc}") from None
-        from rtdb.cpus import keep_off_realtime
+        if keep_off_realtime:
+            from rtdb.cpus import keep_off_realtime as keep_off
 
-        keep_off_realtime(self._db)  # a bench script never lands on a real-time worker's core
+            keep_off(self._db)
         self.catalog = self._db.catalog
         self.realtime = self._db.state == "running"
         self.rtf = self._db.rtf
