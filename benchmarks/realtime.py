@@ -257,6 +257,24 @@ def _merge(*rows: dict) -> dict:
             **{k: max(r[k] for r in rows) for k in ("median", "p99", "p99.9", "max")}}
 
 
+def _ratio_interval(run: dict, floor: dict) -> tuple[float, float]:
+    """95 % interval of the ratio of the run's miss rate to the floor's. With equal rates,
+    the run's share of all misses is binomial (k = both counts, p = the run's share of the
+    ticks); the Clopper-Pearson interval of that share, turned into a rate ratio. A few
+    misses on each side give a wide interval: the ratio alone then says little."""
+    from scipy.stats import beta
+
+    a, b = run["misses"], floor["misses"]
+    ta, tb = run["count"], floor["count"]
+    k = a + b
+    if k == 0:
+        return 0.0, float("inf")
+    lo = beta.ppf(0.025, a, k - a + 1) if a > 0 else 0.0
+    hi = beta.ppf(0.975, a + 1, k - a) if a < k else 1.0
+    to_ratio = lambda p: float("inf") if p >= 1.0 else p / (1.0 - p) * tb / ta  # noqa: E731
+    return to_ratio(lo), to_ratio(hi)
+
+
 def _ratio(run: dict, floor: dict) -> float:
     """The run's misses over the floor's, the floor scaled to the run's ticks (a floor
     without a miss counts as one, so the ratio stays finite)."""
@@ -351,16 +369,18 @@ def main() -> None:
         rows.append(("  floor alone, before + after", alone))
         around = _merge(beside, before, after) if beside else alone
         ratio = _ratio(st, around)
+        lo, hi = _ratio_interval(st, around)
         vs_beside = f"vs beside {_ratio(st, beside):.2f}, " if beside else ""
         rows.append((f"  misses {st['misses']} vs floor {around['misses']} in {around['count']} ticks: ratio "
-                     f"{ratio:.2f} ({vs_beside}vs alone {_ratio(st, alone):.2f});"
+                     f"{ratio:.2f}, 95 % interval {lo:.2f}-{hi:.2f} ({vs_beside}vs alone {_ratio(st, alone):.2f});"
                      f" median - tick cost {st['median'] - fast['tick']['median']:+.1f} us; rows {recorded}, "
                      f"snapshots {snaps}", None))
         for note in res.notes:
             if "priority" in note or "pin" in note:
                 rows.append((f"  note: {note}", None))
         splits.append((label, fast_cache[key], res))
-        worst = ratio if worst is None else max(worst, ratio)
+        if worst is None or ratio > worst[0]:
+            worst = (ratio, lo, hi, label, st["misses"], around["misses"])
     print(f"{'run':<40} {'ticks':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>9} {'misses':>7}   [turnaround us]")
     for label, st in rows:
         if st is None:
@@ -380,7 +400,11 @@ def main() -> None:
           "histogram bin tops, ~9 % wide;")
     print(" the floor beside a run shares its CPUs, so it also costs the run's FMUs cache: at 10 kHz it raises "
           "the bench row's median by several us, see RESULTS.md)")
-    print(f"headline: real-time misses vs machine floor = {worst:.2f}")
+    ratio, lo, hi, label, a, b = worst
+    print(f"worst row: {label}, {a} misses against the floor's {b}: the ratio's 95 % interval is {lo:.2f}-{hi:.2f}"
+          + (" (it holds 1: no more misses than the machine's own, within the statistics)" if lo <= 1.0 <= hi else ""))
+    print(f"headline: real-time misses vs machine floor = {ratio:.2f} (95 % interval {lo:.2f}-{hi:.2f}, {a} against "
+          f"{b} misses)")
 
 
 if __name__ == "__main__":
