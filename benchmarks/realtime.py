@@ -26,7 +26,7 @@ around each run is what carries over. Each row's ratio is the run's misses over 
 floor's (beside + before + after, pooled and scaled to the run's ticks; 1 miss when the
 floor had none, so the ratio stays finite); the headline is the worst row's:
 
-    python benchmarks/realtime.py [--quick]
+    python benchmarks/realtime.py [--quick] [--seconds S] [--only default|bench|busy]
 
 The full run adds the bench layout with --busy-wait (the workers spin through the period,
 and so does its floor, alone only: two loops that never sleep cannot share a CPU at one
@@ -316,8 +316,12 @@ def _in(cpus):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="5 s per 1 kHz row (2.5 s at 10 kHz) instead of 60 s (30 s)")
+    ap.add_argument("--seconds", type=float, metavar="S",
+                    help="seconds per 1 kHz row (10 kHz rows half of it), for counts large enough to compare")
+    ap.add_argument("--only", choices=("default", "bench", "busy"),
+                    help="only the rows of this layout (default, bench, or bench --busy-wait)")
     args = ap.parse_args()
-    seconds = 5.0 if args.quick else 60.0
+    seconds = args.seconds if args.seconds and args.seconds > 0 else 5.0 if args.quick else 60.0
     burst = 1.0 if args.quick else 10.0
     build_tree(ROOT)
     allowed = sorted(os.sched_getaffinity(0))
@@ -328,8 +332,10 @@ def main() -> None:
     worst = None
     plan_rows = [(1e-3, 1, False, False), (1e-3, 1, True, False), (1e-3, 2, False, False), (1e-3, 2, True, False),
                  (1e-4, 1, False, False), (1e-4, 1, True, False)]
-    if not args.quick:  # --busy-wait: the tick's cost paced (it needs RT throttling off to miss nothing)
+    if not args.quick or args.only == "busy":  # --busy-wait: the tick's cost paced (it needs RT throttling off)
         plan_rows.append((1e-3, 1, True, True))
+    if args.only:
+        plan_rows = [r for r in plan_rows if {"default": not r[2], "bench": r[2] and not r[3], "busy": r[3]}[args.only]]
     fast_cache = {}
     for step, workers, bench, busy in plan_rows:
         if bench and len(allowed) < 2:
@@ -341,7 +347,7 @@ def main() -> None:
         secs = seconds if step >= 1e-3 else seconds / 2
         key = (step, workers, tuple(layout.cpus))
         if key not in fast_cache:  # the tick's cost: the same CPUs, no pacing
-            fast_cache[key] = vehicle_run(secs / 2, step, layout, realtime=False, attached=False)[0]
+            fast_cache[key] = vehicle_run(min(secs / 2, 30.0), step, layout, realtime=False, attached=False)[0]
         fast = fast_cache[key].stats
         restore = _in(layout.others)
         try:
