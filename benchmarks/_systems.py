@@ -77,9 +77,7 @@ def start_vehicle(root, name: str, layout: str, *, env=None, timeout: float = 60
     import os
     import subprocess
     import sys
-    import time
 
-    import rtdb
     from rtdb.cpus import keep_off_realtime
 
     env = env or {**os.environ, "PYTHONPATH": str(root) + os.pathsep + os.environ.get("PYTHONPATH", "")}
@@ -87,21 +85,32 @@ def start_vehicle(root, name: str, layout: str, *, env=None, timeout: float = 60
                              "--realtime", "--stop-time", "none", "--name", name, *layout_args(layout)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=str(root),
                             preexec_fn=lambda: os.sched_setaffinity(0, ALL_CPUS))  # this one may be off it
+    db = wait_running(proc, name, timeout)
+    keep_off_realtime(db)
+    return proc, db
+
+
+def wait_running(proc, name: str, timeout: float = 60.0):
+    """The database of the run ``proc`` publishes as ``name``, once it is running;
+    SystemExit with the run's stderr when it ends first, or after ``timeout`` s."""
+    import time
+
+    import rtdb
+
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         try:
             db = rtdb.attach(name)
             if db.state == "running":
-                keep_off_realtime(db)
-                return proc, db
+                return db
             db.close()
         except rtdb.RtdbError:
             pass
         if proc.poll() is not None:
-            raise SystemExit(f"error: the vehicle run ended: {proc.communicate()[1].strip()}")
-        time.sleep(0.05)
+            raise SystemExit(f"error: the run '{name}' ended: {proc.communicate()[1].strip()}")
+        time.sleep(0.02)
     proc.kill()
-    raise SystemExit(f"error: the vehicle run did not come up within {timeout:g} s")
+    raise SystemExit(f"error: the run '{name}' did not come up within {timeout:g} s")
 
 
 class PacerFloor:

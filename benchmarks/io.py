@@ -49,7 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import rtdb  # noqa: E402
-from benchmarks._systems import LAYOUT_HELP, LAYOUTS, describe_layout, start_vehicle  # noqa: E402
+from benchmarks._systems import LAYOUT_HELP, LAYOUTS, describe_layout, start_vehicle, wait_running  # noqa: E402
 from tests.fmus.build import build_test_fmus  # noqa: E402
 from tests.test_cli import component, write_ssd  # noqa: E402
 
@@ -81,20 +81,7 @@ def start_run(folder: Path, fmus) -> tuple[subprocess.Popen, object, str]:
     proc = subprocess.Popen([sys.executable, "-m", "io_clients.cli", "run", str(ssd), "--name", name, "--realtime",
                              "--stop-time", "none"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            db = rtdb.attach(name)
-            if db.state == "running":
-                return proc, db, name
-            db.close()
-        except rtdb.RtdbError:
-            pass
-        if proc.poll() is not None:
-            raise SystemExit(f"the run did not start: {proc.communicate()[1]}")
-        time.sleep(0.02)
-    proc.kill()
-    raise SystemExit("the run did not start within 60 s")
+    return proc, wait_running(proc, name), name
 
 
 def wait_value(db, name, value, timeout=2.0):
