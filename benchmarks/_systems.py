@@ -124,7 +124,8 @@ class PacerFloor:
 
         fd, self.exe = tempfile.mkstemp(prefix="rtcosim_pacer_floor_")
         os.close(fd)
-        subprocess.run(["gcc", "-O2", "-o", self.exe, str(root / "benchmarks" / "pacer_floor.c")], check=True)
+        subprocess.run(["gcc", "-O2", "-pthread", f"-I{root / 'orchestrator' / 'engine'}", "-o", self.exe,
+                        str(root / "benchmarks" / "pacer_floor.c")], check=True)
 
     def start(self, seconds: float, period_ns: int = 1_000_000, spin_ns: int = 30_000):
         """Run it for ``seconds`` beside whatever runs; returns a function that waits for it

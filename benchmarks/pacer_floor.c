@@ -8,6 +8,10 @@
  * release, us) and the missed deadlines, so benchmarks/realtime.py can put rtcosim's
  * figures next to what an empty loop achieves on the same cores at the same time.
  *
+ * The spin margin adapts to the wake-ups measured exactly as the tick loop's does (the
+ * same header, orchestrator/engine/spin_adapt.h), from SPIN_NS; SPIN_NS >= PERIOD_NS
+ * never sleeps (--busy-wait). The last field of the output is the margin it ended with (us).
+ *
  * Usage: pacer_floor PERIOD_NS TICKS SPIN_NS [CPUS [PRIORITY [FIRST_RELEASE_NS]]]
  *   CPUS: comma-separated CPU numbers, one thread each ("-" or absent: one thread, unpinned)
  *   PRIORITY: SCHED_FIFO priority 1..99 (0 or absent: normal scheduling)
@@ -18,6 +22,7 @@
  * Exit 3 (with a line on stderr) when the CPU or the priority cannot be had. */
 #define _GNU_SOURCE
 #include <pthread.h>
+#include <stdbool.h>
 #include <sched.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -26,6 +31,8 @@
 #include <sys/mman.h>
 #include <sys/prctl.h>
 #include <time.h>
+
+#include "spin_adapt.h" /* built with -I orchestrator/engine */
 
 #define MAX_THREADS 64
 
@@ -44,6 +51,7 @@ typedef struct {
     int cpu, priority, failed;
     int64_t period, ticks, spin, t0;
     int64_t *ta; /* turnaround of each tick, ns */
+    spin_adapt_t adapt;
     pthread_barrier_t *ready;
 } pacer_t;
 
@@ -66,12 +74,11 @@ static void *pace(void *arg) {
     for (int64_t n = 0; n < p->ticks; n++) p->ta[n] = 0; /* pre-faulted */
     pthread_barrier_wait(p->ready);
     if (p->failed) return NULL;
+    bool busy = p->spin >= p->period;
+    spin_adapt_reset(&p->adapt, p->period, p->spin);
     for (int64_t n = 0; n < p->ticks; n++) {
-        int64_t release = p->t0 + n * p->period, wake = release - p->spin;
-        if (wake > now()) {
-            struct timespec ts = {(time_t)(wake / 1000000000LL), (long)(wake % 1000000000LL)};
-            while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) != 0) {}
-        }
+        int64_t release = p->t0 + n * p->period;
+        if (!busy) spin_sleep_before(&p->adapt, release, 0);
         while (now() < release) {}
         p->ta[n] = now() - release;
     }
@@ -121,7 +128,10 @@ int main(int argc, char **argv) {
         if (ta[k] > period) misses++;
     }
     qsort(ta, (size_t)ticks, sizeof *ta, cmp);
-    printf("%.2f %.2f %.2f %.2f %ld\n", ta[ticks / 2] / 1e3, ta[(int64_t)(ticks * 0.99)] / 1e3,
-           ta[(int64_t)(ticks * 0.999)] / 1e3, ta[ticks - 1] / 1e3, misses);
+    int64_t margin = 0;
+    for (int i = 0; i < n; i++)
+        if (p[i].adapt.margin > margin) margin = p[i].adapt.margin;
+    printf("%.2f %.2f %.2f %.2f %ld %.1f\n", ta[ticks / 2] / 1e3, ta[(int64_t)(ticks * 0.99)] / 1e3,
+           ta[(int64_t)(ticks * 0.999)] / 1e3, ta[ticks - 1] / 1e3, misses, margin / 1e3);
     return 0;
 }

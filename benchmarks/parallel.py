@@ -230,7 +230,7 @@ def main() -> None:
                f"{w1['tick']['median'] / w2['tick']['median']:>9.2f}   (Amdahl bound {bound:.2f}: chassis "
                f"{heaviest / total:.0%} of the work)")
     out.append(f"(us per tick: wall time, best of {repeats} runs; med: median tick turnaround (histogram bins about "
-               "9 % wide); fastest: speed-up of the fastest tick of any run, the tick least disturbed; floor: the "
+               "3-6 % wide, interpolated); fastest: speed-up of the fastest tick of any run, the tick least disturbed; floor: the "
                "speed-up this machine gave in the same minutes for the same work with no hand-off at all, the two "
                "halves of the ring as two independent 1-worker runs at once)")
     out.append("")

@@ -14,17 +14,22 @@ each tick. Two layouts:
 
 The floor is what this machine achieves with no work at all: an empty loop with the
 same pacing (benchmarks/pacer_floor.c: absolute releases, timer slack 1 ns, the same
-spin margin), laid out like the run: one thread per worker on that worker's CPU, at the
+spin margin adapted the same way to its own wake-ups), laid out like the run: one thread per worker on that worker's CPU, at the
 workers' priority (memory locked with it), a tick done when all of them are. For every
 row it runs
   alone      in a burst before the run and one after it, nothing else of ours running;
   beside     while the run ticks, on the same CPUs at the same priority, its releases
              half a period away from the run's (so neither delays the other's release;
              it also shows what the run costs the machine).
-The host's noise drifts tenfold from hour to hour on a shared virtual machine; the floor
-around each run is what carries over. Each row's ratio is the run's misses over the
-floor's (beside + before + after, pooled and scaled to the run's ticks; 1 miss when the
-floor had none, so the ratio stays finite); the headline is the worst row's:
+The host's noise drifts tenfold within an hour on a shared virtual machine (the floor
+alone: 3 misses in 100,000 ticks one hour, 55 the next), and what runs on the other CPU
+counts too: a busy CPU 0 doubles the misses of the floor on CPU 1 (benchmarks/RESULTS.md).
+So the floor that is measured the same way as the run is the one beside it: the same
+seconds, the same CPUs and priority, the same load on the other CPUs. Each row's ratio is
+the run's misses over that floor's, scaled to the run's ticks (1 miss when the floor had
+none, so the ratio stays finite), with its 95 % interval; the ratio to the floor alone
+(before + after) is printed beside it. A busy-wait row has no floor beside it (below), so
+its ratio is to the floor alone. The headline is the worst row's ratio:
 
     python benchmarks/realtime.py [--quick] [--seconds S] [--only default|bench|busy]
 
@@ -32,11 +37,17 @@ The full run adds the bench layout with --busy-wait (the workers spin through th
 and so does its floor, alone only: two loops that never sleep cannot share a CPU at one
 FIFO priority); with RT throttling on (the kernel's default) both lose 50 ms a second.
 
-The same run without pacing (same CPUs, no priority) gives the cost of a tick; the table
-after the rows splits each median turnaround into the FMUs' steps (their median costs
-from the loop's own per-step clock, the busiest worker's sum) and the rest (release to
-first step, transfers, snapshot, history row, commits, hand-off), real time against as
-fast as possible.
+The median turnaround is set against the cost of a tick, the same run without pacing
+(same CPUs, no priority), in pairs: a short unpaced run, then a short paced one (recorder
+and client attached, no floor beside it), several times; each pair's difference of the
+medians, and their median. Pairs, because the host's state drifts: the same tick costs
+13 us for minutes and then 18 us, so a cost measured once, minutes away, says little;
+and without the floor beside, because that loop wakes on the same CPU half a period
+away and takes the run's caches (it raises the run's median by several us, which is the
+floor's cost, not the run's). The table after the rows splits the pairs' medians into
+the FMUs' steps (their median costs from the loop's own per-step clock, the busiest
+worker's sum) and the rest (release to first step, transfers, snapshot, history row,
+commits, hand-off), real time against as fast as possible.
 """
 from __future__ import annotations
 
@@ -165,7 +176,8 @@ _EXE: list[str] = []
 def _pacer_exe() -> str:
     if not _EXE:
         exe = os.path.join(tempfile.gettempdir(), f"rtcosim_pacer_floor{os.getpid()}")
-        subprocess.run(["gcc", "-O2", "-pthread", "-o", exe, str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
+        subprocess.run(["gcc", "-O2", "-pthread", f"-I{ROOT / 'orchestrator' / 'engine'}", "-o", exe,
+                        str(ROOT / "benchmarks" / "pacer_floor.c")], check=True)
         _EXE.append(exe)
     return _EXE[0]
 
@@ -184,9 +196,9 @@ def pacer_floor(seconds: float, period_ns: int, spin_ns: int, layout: Layout, fi
         out, err = proc.communicate()
         if proc.returncode != 0:
             return None
-        med, p99, p999, mx, misses = out.split()
+        med, p99, p999, mx, misses, margin = out.split()
         return {"count": ticks, "median": float(med), "p99": float(p99), "p99.9": float(p999), "max": float(mx),
-                "misses": int(misses)}
+                "misses": int(misses), "margin": float(margin)}
     return result
 
 
@@ -329,28 +341,27 @@ def main() -> None:
     prio = BENCH_PRIORITY if fifo else 0
     rows = []  # (label, stats) or (text, None)
     splits = []
-    worst = None
+    worst = worst_cost = None
+    n_pairs, pair_s = (3, 1.0) if args.quick else (5, 4.0)
     plan_rows = [(1e-3, 1, False, False), (1e-3, 1, True, False), (1e-3, 2, False, False), (1e-3, 2, True, False),
                  (1e-4, 1, False, False), (1e-4, 1, True, False)]
     if not args.quick or args.only == "busy":  # --busy-wait: the tick's cost paced (it needs RT throttling off)
         plan_rows.append((1e-3, 1, True, True))
     if args.only:
         plan_rows = [r for r in plan_rows if {"default": not r[2], "bench": r[2] and not r[3], "busy": r[3]}[args.only]]
-    fast_cache = {}
     for step, workers, bench, busy in plan_rows:
         if bench and len(allowed) < 2:
             continue
         layout = Layout("busy" if busy else "bench" if bench else "default", workers, allowed, bench, prio, busy)
         period_ns = int(round(step * 1e9))
-        # the margin the runs choose, from the measured wake-up latency (--busy-wait: the whole period)
+        # the margin the runs start from (both then adapt it to their wake-ups; --busy-wait: the whole period)
         spin_ns = period_ns if busy else rt.spin_margin_ns(period_ns)
         secs = seconds if step >= 1e-3 else seconds / 2
-        key = (step, workers, tuple(layout.cpus))
-        if key not in fast_cache:  # the tick's cost: the same CPUs, no pacing
-            fast_cache[key] = vehicle_run(min(secs / 2, 30.0), step, layout, realtime=False, attached=False)[0]
-        fast = fast_cache[key].stats
         restore = _in(layout.others)
         try:
+            # the tick's cost beside the paced median, in pairs (see the docstring)
+            pairs = [(vehicle_run(pair_s, step, layout, realtime=False, attached=False)[0],
+                      vehicle_run(pair_s, step, layout, realtime=True, attached=True)[0]) for _ in range(n_pairs)]
             before = pacer_floor(burst * secs / seconds, period_ns, spin_ns, layout)()
             # two loops that never sleep cannot share a CPU at one FIFO priority (the first
             # holds it): a busy-wait row has its floor alone only
@@ -366,6 +377,14 @@ def main() -> None:
         where = f"CPU {','.join(map(str, layout.cpus))}" + (f" FIFO {layout.priority}" if layout.priority else "")
         label = f"{rate}, {workers}w, {'bench --busy-wait' if busy else layout.name} ({where})"
         rows.append((label, st))
+        diffs = sorted(r.stats["tick"]["median"] - f.stats["tick"]["median"] for f, r in pairs)
+        cost_diff = diffs[len(diffs) // 2] if len(diffs) % 2 else (diffs[len(diffs) // 2 - 1] + diffs[len(diffs) // 2]) / 2
+        cost = sorted(f.stats["tick"]["median"] for f, _r in pairs)[len(pairs) // 2]
+        rows.append((f"  paced median - tick cost, {n_pairs} pairs of {pair_s:g} s: "
+                     f"{', '.join(f'{d:+.1f}' for d in diffs)} us; median {cost_diff:+.1f} us (tick cost {cost:.1f} us)",
+                     None))
+        if worst_cost is None or cost_diff > worst_cost[0]:
+            worst_cost = (cost_diff, label)
         if not (before and after and (beside or busy)):
             rows.append(("  floor: the layout's CPU or priority could not be had", None))
             continue
@@ -373,20 +392,23 @@ def main() -> None:
         if beside:
             rows.append(("  floor beside it", beside))
         rows.append(("  floor alone, before + after", alone))
-        around = _merge(beside, before, after) if beside else alone
-        ratio = _ratio(st, around)
-        lo, hi = _ratio_interval(st, around)
-        vs_beside = f"vs beside {_ratio(st, beside):.2f}, " if beside else ""
-        rows.append((f"  misses {st['misses']} vs floor {around['misses']} in {around['count']} ticks: ratio "
-                     f"{ratio:.2f}, 95 % interval {lo:.2f}-{hi:.2f} ({vs_beside}vs alone {_ratio(st, alone):.2f});"
-                     f" median - tick cost {st['median'] - fast['tick']['median']:+.1f} us; rows {recorded}, "
-                     f"snapshots {snaps}", None))
+        floor = beside or alone  # measured the same way: at the same time (see the docstring)
+        ratio = _ratio(st, floor)
+        lo, hi = _ratio_interval(st, floor)
+        rows.append((f"  misses {st['misses']} vs the floor {'beside' if beside else 'alone'} {floor['misses']} in "
+                     f"{floor['count']} ticks: ratio {ratio:.2f}, 95 % interval {lo:.2f}-{hi:.2f}"
+                     + (f" (vs the floor alone {_ratio(st, alone):.2f}: {alone['misses']} in {alone['count']})"
+                        if beside else "") + f"; rows {recorded}, snapshots {snaps}", None))
+        margins = [r["margin"] for r in (before, beside, after) if r and "margin" in r]
+        if not busy and margins:
+            rows.append((f"  spin margin at the end (adapted to the wake-ups): run {st.get('spin_margin', 0):.0f} us, "
+                         f"floor {'/'.join(f'{m:.0f}' for m in margins)} us (before/beside/after)", None))
         for note in res.notes:
             if "priority" in note or "pin" in note:
                 rows.append((f"  note: {note}", None))
-        splits.append((label, fast_cache[key], res))
+        splits.append((label, pairs))
         if worst is None or ratio > worst[0]:
-            worst = (ratio, lo, hi, label, st["misses"], around["misses"])
+            worst = (ratio, lo, hi, label, st["misses"], floor["misses"])
     print(f"{'run':<40} {'ticks':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>9} {'misses':>7}   [turnaround us]")
     for label, st in rows:
         if st is None:
@@ -397,15 +419,15 @@ def main() -> None:
     print()
     print(f"{'median turnaround split [us]':<40} {'fast':>7} {'steps':>7} {'rest':>7}   {'real t.':>7} {'steps':>7} "
           f"{'rest':>7}")
-    for label, fast, real in splits:
-        fs, rs = _steps(fast), _steps(real)
-        fm, rm = fast.stats["tick"]["median"], real.stats["tick"]["median"]
+    mid = lambda xs: sorted(xs)[len(xs) // 2]  # noqa: E731
+    for label, pairs in splits:  # each figure: the median over the pairs
+        fs, rs = mid([_steps(f) for f, _ in pairs]), mid([_steps(r) for _, r in pairs])
+        fm, rm = mid([f.stats["tick"]["median"] for f, _ in pairs]), mid([r.stats["tick"]["median"] for _, r in pairs])
         print(f"{label:<40} {fm:>7.1f} {fs:>7.1f} {fm - fs:>7.1f}   {rm:>7.1f} {rs:>7.1f} {rm - rs:>7.1f}")
-    print(f"(spin margin from the measured wake-up latency, the same for the runs and the floor; SCHED_FIFO "
+    print(f"(the runs' and the floor's spin margins adapt alike to their measured wake-ups; SCHED_FIFO "
           f"{'permitted' if fifo else 'NOT permitted: the bench rows ran at normal priority'}; medians are "
-          "histogram bin tops, ~9 % wide;")
-    print(" the floor beside a run shares its CPUs, so it also costs the run's FMUs cache: at 10 kHz it raises "
-          "the bench row's median by several us, see RESULTS.md)")
+          "read off 3-6 % wide histogram bins, interpolated)")
+    print(f"worst paced median - tick cost: {worst_cost[0]:+.1f} us ({worst_cost[1]}; target within 2 us)")
     ratio, lo, hi, label, a, b = worst
     print(f"worst row: {label}, {a} misses against the floor's {b}: the ratio's 95 % interval is {lo:.2f}-{hi:.2f}"
           + (" (it holds 1: no more misses than the machine's own, within the statistics)" if lo <= 1.0 <= hi else ""))

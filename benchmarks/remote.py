@@ -70,7 +70,7 @@ def _run(fmus, ticks, workers, gain_worker, gain_host, int_host, queue, realtime
         t = res.stats["tick"]
         queue.put((t["misses"], t["median"], t["p99"], t["max"]))
         return
-    # the mean (wall time / ticks) and the median tick (the tick loop's histogram, ~9 % bins):
+    # the mean (wall time / ticks) and the median tick (the tick loop's histogram, ~5 % bins, interpolated):
     # on a shared machine a few stalls of milliseconds move the mean, not the median
     queue.put((res.wall_seconds / res.ticks * 1e6, res.stats["tick"]["median"]))
 

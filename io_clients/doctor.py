@@ -19,7 +19,7 @@ from typing import Callable
 
 __all__ = ["Check", "run_checks", "format_checks", "exit_code", "parse_cpulist", "steal_fraction",
            "check_governor", "check_smt", "check_isolation", "check_timer_slack", "check_rt_throttling",
-           "check_memlock", "check_steal", "check_sched_fifo", "check_cpus"]
+           "check_memlock", "check_steal", "check_wakeup", "check_sched_fifo", "check_cpus"]
 
 MEMLOCK_NEEDED = 512 << 20  # a worker's resident set (Python, numpy, FMUs, the RTDB) locked by --rt-priority
 STEAL_LIMIT = 0.01  # a host taking more than 1 % of the vCPUs' time preempts ticks
@@ -177,6 +177,55 @@ def check_steal(proc_root: Path, seconds: float = 1.0, sleep: Callable[[float], 
                  "use dedicated (pinned) vCPUs or a bare-metal machine for real-time runs")
 
 
+def _wakeup_lateness(period_ns: int) -> tuple[int, int] | None:
+    """The median and 99th-percentile lateness (ns) of sleeps of a paced 1 kHz loop (the
+    period less the margin), measured in a forked child on the last usable CPU (where
+    `--cpus` puts a single worker), so this process keeps its placement; None: unknown."""
+    cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            os.close(read_fd)
+            if cpus:
+                os.sched_setaffinity(0, {cpus[-1]})
+            from orchestrator.api import wakeup_lateness_ns
+
+            sleep = period_ns - period_ns // 10
+            values = [wakeup_lateness_ns(sleep, samples=60, permille=p) for p in (500, 990)]
+            os.write(write_fd, " ".join(map(str, values)).encode())
+            os._exit(0)
+        except BaseException:
+            os._exit(99)
+    os.close(write_fd)
+    with os.fdopen(read_fd, "rb") as pipe:
+        text = pipe.read().decode()
+    _, status = os.waitpid(pid, 0)
+    try:
+        median, p99 = (int(v) for v in text.split())
+    except ValueError:
+        return None
+    return (median, p99) if os.waitstatus_to_exitcode(status) == 0 and median >= 0 and p99 >= 0 else None
+
+
+def check_wakeup(lateness: tuple[int, int] | None | str = "measure", period_ns: int = 1_000_000) -> Check:
+    """Whether the paced loop's spin margin (adapted to the wake-ups: the 99th percentile
+    plus 5 us, at most a tenth of the period) covers this machine's wake-ups at 1 kHz."""
+    found = _wakeup_lateness(period_ns) if lateness == "measure" else lateness
+    if found is None:
+        return Check("wake-up", True, "not measured (no fork or no timer here)")
+    median, p99 = found
+    cap = period_ns // 10
+    text = (f"a {period_ns * 9 // 10_000:g} us sleep wakes {median / 1e3:.0f} us late (median), {p99 / 1e3:.0f} us "
+            f"(99th percentile)")
+    if p99 + 5_000 <= cap:
+        return Check("wake-up", True, text + f"; the 1 kHz loop spins {max(10, (p99 + 5_000) // 1000)} us before each "
+                     "release to cover it (its margin adapts to the wake-ups it measures)")
+    return Check("wake-up", False, text + f": more than the spin margin covers at 1 kHz ({cap // 1000} us, a tenth "
+                 "of the period)", "run with --busy-wait (and RT throttling off), or isolate the workers' cores "
+                 "(isolcpus, nohz_full) so they do not halt between ticks")
+
+
 def _fifo_permitted() -> tuple[bool, str]:
     """Try SCHED_FIFO 1 in a forked child (this process keeps its policy)."""
     if not hasattr(os, "sched_setscheduler"):
@@ -221,14 +270,16 @@ def check_cpus(proc_root: Path, count: int | None = None) -> Check:
 def run_checks(*, proc: str | os.PathLike = "/proc", sys: str | os.PathLike = "/sys", steal_seconds: float = 1.0,
                timer_slack_ns: int | None | str = "measure", memlock: tuple[int, int] | None = None,
                fifo: tuple[bool, str] | None = None, cpu_count: int | None = None,
-               sleep: Callable[[float], None] = time.sleep) -> list[Check]:
+               sleep: Callable[[float], None] = time.sleep,
+               wakeup: tuple[int, int] | None | str = "measure") -> list[Check]:
     """Every check, in a fixed order. The keyword options stand in for what is measured
     from this process (the tests pass them); by default each is measured."""
     proc_root, sys_root = Path(proc), Path(sys)
     slack = _timer_slack_ns() if timer_slack_ns == "measure" else timer_slack_ns
     return [check_governor(sys_root), check_smt(sys_root), check_isolation(proc_root, sys_root),
             check_timer_slack(slack), check_rt_throttling(proc_root), check_memlock(proc_root, memlock),
-            check_steal(proc_root, steal_seconds, sleep), check_sched_fifo(fifo), check_cpus(proc_root, cpu_count)]
+            check_steal(proc_root, steal_seconds, sleep), check_wakeup(wakeup), check_sched_fifo(fifo),
+            check_cpus(proc_root, cpu_count)]
 
 
 def format_checks(checks: list[Check]) -> str:

@@ -7,7 +7,7 @@ Each header is the one source of truth of its module's C interface: it is handed
 ``FFI.cdef`` as it is, less the preprocessor lines cdef cannot read (the include guard
 and the includes; only ``#define NAME <integer>`` lines are kept), so the compiled module
 carries every constant, struct and function the Python side uses, laid out by the C
-compiler. Each module also exports ``rt_build_id()``, a hash of its header and source,
+compiler. Each module also exports ``rt_build_id()``, a hash of its header and sources,
 by which the loader (orchestrator/native.py) knows it was built from the files beside it.
 
 Used at install time by setup.py (``cffi_modules``; cffi runs this file on its own, so it
@@ -21,9 +21,9 @@ import re
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-MODULES = {
-    "tickloop": (HERE / "engine" / "tickloop.h", HERE / "engine" / "tickloop.c"),
-    "fmilog": (HERE / "fmi" / "fmilog.h", HERE / "fmi" / "fmilog.c"),
+MODULES = {  # name: (header, source, other files the source includes)
+    "tickloop": (HERE / "engine" / "tickloop.h", HERE / "engine" / "tickloop.c", (HERE / "engine" / "spin_adapt.h",)),
+    "fmilog": (HERE / "fmi" / "fmilog.h", HERE / "fmi" / "fmilog.c", ()),
 }
 CFLAGS = ["-O2", "-std=gnu11", "-fno-wrapv"]  # the same code whichever way it is built
 _DEFINE = re.compile(r"^\s*#\s*define\s+[A-Za-z_]\w*\s+-?(?:0[xX][0-9a-fA-F]+|\d+)\s*(?:/\*.*\*/\s*)?$")
@@ -43,7 +43,8 @@ def cdef_text(header: str) -> str:
 def build_id(name: str) -> str:
     """Hash of the module's header, source and compile flags (what its build depends on)."""
     digest = hashlib.sha256()
-    for path in MODULES[name]:
+    header, source, included = MODULES[name]
+    for path in (header, source, *included):
         digest.update(path.read_bytes())
     digest.update(" ".join(CFLAGS).encode())
     return digest.hexdigest()[:24]
@@ -52,7 +53,7 @@ def build_id(name: str) -> str:
 def make_ffi(name: str):
     from cffi import FFI
 
-    header, source = MODULES[name]
+    header, source, _included = MODULES[name]
     ffi = FFI()
     ffi.cdef(cdef_text(header.read_text()))
     ffi.cdef("const char *rt_build_id(void);")

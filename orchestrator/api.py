@@ -27,6 +27,7 @@ What it offers:
   ``read_input_bytes``; a run's outputs checked before it starts: ``check_run_outputs``;
 * FMUs on another machine: ``serve_worker`` (``rtcosim worker``; the coordinator's side
   is ``RunOptions.remote`` and the SSP annotation's host);
+* the machine: ``wakeup_lateness_ns`` (how late a paced sleep wakes, for ``rtcosim doctor``);
 * the error tree (``RtcosimError`` and its subclasses).
 
 The errors are imported at once; everything else on first use, so that importing this
@@ -86,7 +87,8 @@ _LAZY = {
     "serve_worker": "remote",
 }
 
-__all__ = _ERRORS + list(_LAZY) + ["write_json_schema", "evaluate_expectation", "expectation_passes"]
+__all__ = _ERRORS + list(_LAZY) + ["write_json_schema", "evaluate_expectation", "expectation_passes",
+                                   "wakeup_lateness_ns"]
 
 
 def _module(key: str):
@@ -161,3 +163,13 @@ def expectation_passes(expectation, value: float) -> bool:
     from orchestrator.engine import scenario
 
     return scenario.passes(expectation, value)
+
+
+def wakeup_lateness_ns(sleep_ns: int, *, samples: int = 60, permille: int = 990) -> int:
+    """How late this thread wakes from an absolute ``sleep_ns`` sleep on CLOCK_MONOTONIC
+    (timer slack 1 ns, as the paced loop sleeps): the ``permille``-th of ``samples``
+    overshoots, in ns (-1 when it cannot be measured). ``rtcosim doctor`` reports it; the
+    paced loop adapts its spin margin to the same measure (engine/spin_adapt.h)."""
+    from orchestrator.engine.loop import wakeup_latency_ns
+
+    return wakeup_latency_ns(samples=samples, sleep_ns=sleep_ns, permille=permille)

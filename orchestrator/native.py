@@ -97,7 +97,7 @@ def load(name: str):
 
 def _build_in_cache(name: str, build_id: str):
     """Build orchestrator._<name> with gcc into the cache (once per source hash) and import it."""
-    header, source = _builder.MODULES[name]
+    header, source, _included = _builder.MODULES[name]
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
     folder = cache_dir() / f"{name}-{build_id}-{sys.implementation.cache_tag}"
     target = folder / f"_{name}{suffix}"

@@ -788,13 +788,25 @@ def summarize(row) -> dict:
     hist = np.asarray(row["hist"])
     cum = np.cumsum(hist)
 
-    def pct(p):
-        b = int(np.searchsorted(cum, p * count, side="left"))
-        return min(L.bin_upper_ns(b), float(row["max"])) / 1e3
+    lo_ns, hi_ns = float(row["min"]), float(row["max"])
 
-    return {"count": count, "min": int(row["min"]) / 1e3, "median": pct(0.5), "p99": pct(0.99),
-            "p99.9": pct(0.999), "max": int(row["max"]) / 1e3, "mean": int(row["sum"]) / count / 1e3,
-            "misses": int(row["misses"])}
+    def pct(p):
+        # the bin holding the p-quantile, then linearly within it (durations taken as
+        # spread evenly over the bin), clamped to the min and max seen
+        target = p * count
+        b = int(np.searchsorted(cum, target, side="left"))
+        below = float(cum[b - 1]) if b > 0 else 0.0
+        inside = float(hist[b]) or 1.0
+        lower, upper = max(L.bin_lower_ns(b), lo_ns), min(L.bin_upper_ns(b), hi_ns)  # the part of the bin seen
+        at = lower + max(0.0, upper - lower) * min(1.0, max(0.0, (target - below) / inside))
+        return min(max(at, lo_ns), hi_ns) / 1e3
+
+    out = {"count": count, "min": int(row["min"]) / 1e3, "median": pct(0.5), "p99": pct(0.99),
+           "p99.9": pct(0.999), "max": int(row["max"]) / 1e3, "mean": int(row["sum"]) / count / 1e3,
+           "misses": int(row["misses"])}
+    if row["spin_margin"]:  # the tick row of a paced run
+        out["spin_margin"] = int(row["spin_margin"]) / 1e3
+    return out
 
 
 def _open_map(path: str, size: int | None):

@@ -46,11 +46,12 @@ from __future__ import annotations
 import numpy as np
 
 MAGIC = b"RTCOSIM\x00"
-LAYOUT_VERSION = 3  # 3: String values in the int64 store (rtdb.codec STR_WORDS)
+LAYOUT_VERSION = 4  # 3: String values in the int64 store (rtdb.codec STR_WORDS); 4: finer histograms
 HEADER_SIZE = 4096
 QUEUE_CAP = 4096
 EVENT_CAP = 8192
-HIST_BINS = 256  # bin b covers durations whose top bits give 8*msb + next 3 bits (about 9 % wide)
+HIST_SUB_BITS = 4  # bin b covers durations whose top bits give 16*msb + the next 4 bits (3-6 % wide)
+HIST_BINS = 656  # up to 2^41 ns; longer durations share the last bin (tickloop.h TL_HIST_BINS)
 
 # run states
 CREATED, INITIALIZING, RUNNING, PAUSED, STOPPED, FAILED = range(6)
@@ -100,7 +101,8 @@ EVENT_ENTRY = np.dtype([("tick", "<i8"), ("kind", "<i4"), ("store", "<i4"), ("sl
 # writes these rows as tl_stats_row_t (orchestrator/engine/tickloop.h); rtdb keeps its own
 # dtype (it imports nothing above it) and the engine's loader checks the two match at load.
 STATS_ROW = np.dtype([("count", "<i8"), ("last", "<i8"), ("min", "<i8"), ("max", "<i8"), ("sum", "<i8"),
-                      ("misses", "<i8"), ("_pad", "<i8", 2), ("hist", "<i8", HIST_BINS)])
+                      ("misses", "<i8"), ("spin_margin", "<i8"), ("_pad", "<i8"), ("hist", "<i8", HIST_BINS)])
+# spin_margin: row 0 of a paced run, the spin margin its loop uses now (ns, adapted to its wake-ups)
 
 
 CLIENT_SLOTS = 16
@@ -148,18 +150,29 @@ def plan_layout(n_f64: int, n_i64: int, n_stats: int, catalog_len: int, history_
     return out
 
 
+_SUB = 1 << HIST_SUB_BITS
+
+
 def hist_bin(ns: int) -> int:
     """The histogram bin of a duration in ns (same formula as tickloop.c)."""
-    if ns < 8:
+    if ns < _SUB:
         return max(0, int(ns))
     msb = ns.bit_length() - 1
-    return min(HIST_BINS - 1, msb * 8 + ((ns >> (msb - 3)) & 7))
+    return min(HIST_BINS - 1, msb * _SUB + ((ns >> (msb - HIST_SUB_BITS)) & (_SUB - 1)))
+
+
+def bin_lower_ns(b: int) -> float:
+    """Lower edge of bin b in ns (the durations it counts are at least this)."""
+    if b < _SUB:
+        return float(b)
+    msb, frac = divmod(b, _SUB)
+    return float((_SUB + frac) << (msb - HIST_SUB_BITS))
 
 
 def bin_upper_ns(b: int) -> float:
-    """Upper edge of bin b in ns (for percentiles read off the histogram)."""
-    if b < 8:
+    """Upper edge of bin b in ns (the durations it counts are below this)."""
+    if b < _SUB:
         return float(b + 1)
-    msb, frac = divmod(b, 8)
-    return float((8 + frac + 1) << (msb - 3))
+    msb, frac = divmod(b, _SUB)
+    return float((_SUB + frac + 1) << (msb - HIST_SUB_BITS))
 

@@ -111,6 +111,22 @@ def test_steal_over_a_sampled_interval(tmp_path):
     assert c.ok and "0.1%" in c.found
 
 
+def test_wakeup_against_the_spin_margin_at_1_khz():
+    # the margin is the 99th percentile + 5 us, at most a tenth of the 1 ms period (100 us)
+    c = D.check_wakeup((10_000, 42_000))
+    assert c.ok and "10 us late (median), 42 us" in c.found and "spins 47 us" in c.found
+    c = D.check_wakeup((1_000, 2_000))
+    assert c.ok and "spins 10 us" in c.found  # never below 10 us
+    c = D.check_wakeup((20_000, 96_000))  # 96 + 5 > 100: the margin cannot cover it
+    assert not c.ok and "more than the spin margin covers" in c.found and "--busy-wait" in c.change
+    assert D.check_wakeup(None).ok and "not measured" in D.check_wakeup(None).found
+
+
+def test_wakeup_measured_in_a_child_on_this_machine():
+    median, p99 = D._wakeup_lateness(1_000_000)
+    assert 0 <= median <= p99  # what it is depends on the machine; the order does not
+
+
 def test_sched_fifo_and_cpus(tmp_path):
     assert D.check_sched_fifo((True, "permitted")).ok
     c = D.check_sched_fifo((False, "Operation not permitted"))
@@ -134,16 +150,16 @@ def test_all_checks_on_a_ready_fixture_machine(tmp_path):
     _write(proc, "cpuinfo", "flags\t: fpu\n")
     checks = D.run_checks(proc=proc, sys=sys_, steal_seconds=0.01, timer_slack_ns=1,
                           memlock=(resource.RLIM_INFINITY, resource.RLIM_INFINITY), fifo=(True, "permitted"),
-                          cpu_count=4)
+                          cpu_count=4, wakeup=(3_000, 8_000))
     assert [c.name for c in checks] == ["governor", "smt", "isolation", "timer slack", "rt throttling",
-                                        "memory lock", "steal time", "SCHED_FIFO", "cpus"]
+                                        "memory lock", "steal time", "wake-up", "SCHED_FIFO", "cpus"]
     assert all(c.ok for c in checks) and D.exit_code(checks) == 0
     _write(proc, "sys/kernel/sched_rt_runtime_us", "950000\n")
     checks = D.run_checks(proc=proc, sys=sys_, steal_seconds=0.01, timer_slack_ns=1, memlock=(1 << 30, 1 << 30),
-                          fifo=(True, "permitted"), cpu_count=4)
+                          fifo=(True, "permitted"), cpu_count=4, wakeup=(3_000, 8_000))
     assert D.exit_code(checks) == 1
     lines = D.format_checks(checks).splitlines()
-    assert len(lines) == 9 and [ln.split()[0] for ln in lines].count("WARN") == 1
+    assert len(lines) == 10 and [ln.split()[0] for ln in lines].count("WARN") == 1
 
 
 def test_real_run_of_the_command():
@@ -152,7 +168,9 @@ def test_real_run_of_the_command():
                        capture_output=True, text=True, env=env, timeout=60)
     lines = r.stdout.splitlines()
     assert r.returncode in (0, 1) and not r.stderr
-    assert len(lines) == 9 and all(ln.split()[0] in ("OK", "WARN") for ln in lines)
+    assert len(lines) == 10 and all(ln.split()[0] in ("OK", "WARN") for ln in lines)
+    wake = next(ln for ln in lines if ln.split()[1] == "wake-up")
+    assert "us late (median)" in wake or "not measured" in wake
     assert r.returncode == (1 if any(ln.startswith("WARN") for ln in lines) else 0)
     bad = subprocess.run([sys.executable, "-m", "io_clients.cli", "doctor", "--steal-seconds", "0"],
                          capture_output=True, text=True, env=env, timeout=60)

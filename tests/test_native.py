@@ -66,7 +66,8 @@ def test_a_layout_mismatch_is_a_one_line_error_at_load():
     assert "\n" not in msg
     assert "rtdb/layout.py STATS_ROW does not match tl_stats_row_t" in msg and "field last" in msg
     short = np.dtype([("count", "<i8"), ("hist", "<i8", 10)])
-    with pytest.raises(BuildError, match="size 88 bytes, compiled 2112"):
+    # tl_stats_row_t: eight int64 fields (count ... pad[2]) and the histogram's bins
+    with pytest.raises(BuildError, match=f"size 88 bytes, compiled {8 * 8 + 8 * L.HIST_BINS}"):
         loop.check_dtype(ffi, "tl_stats_row_t", short, "STATS_ROW")
 
 
@@ -160,11 +161,23 @@ def test_a_failing_build_names_the_compiler_and_what_to_do(tmp_path, monkeypatch
     bad.write_text("this is not C;\n")
     header = tmp_path / "bad.h"
     header.write_text("#define RT_X 1\n")
-    monkeypatch.setitem(builder.MODULES, "fmilog", (header, bad))
+    monkeypatch.setitem(builder.MODULES, "fmilog", (header, bad, ()))
     with pytest.raises(BuildError) as err:
         native._build_in_cache("fmilog", builder.build_id("fmilog"))
     msg = str(err.value)
     assert "\n" not in msg and "with gcc failed" in msg and "bad.c" in msg and "pip install -e ." in msg
+
+
+def test_the_build_id_covers_the_files_the_source_includes(tmp_path, monkeypatch):
+    # an edit of an included header (tickloop.c includes spin_adapt.h) must rebuild the module
+    header, source, included = builder.MODULES["tickloop"]
+    assert [p.name for p in included] == ["spin_adapt.h"]
+    extra = tmp_path / "spin_adapt.h"
+    extra.write_text(included[0].read_text())
+    monkeypatch.setitem(builder.MODULES, "tickloop", (header, source, (extra,)))
+    before = builder.build_id("tickloop")
+    extra.write_text(extra.read_text() + "/* edited */\n")
+    assert builder.build_id("tickloop") != before
 
 
 def test_the_loader_refuses_a_module_built_from_other_sources(tmp_path):

@@ -112,3 +112,25 @@ def test_busy_wait_gives_the_same_values_and_needs_realtime(chain, tmp_path):  #
     bad = rtcosim("run", chain("bad"), "--busy-wait")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     assert "--busy-wait needs --realtime" in bad.stderr
+
+
+@pytest.mark.parametrize("workers", [0, 1])
+def test_the_spin_margin_adapts_to_the_wake_ups_within_its_bounds(tmp_path, test_fmus, workers):
+    """A paced run measures every wake-up and keeps its spin margin at their 99th
+    percentile + 5 us, within [10 us, a tenth of the period]: the tick row says which."""
+    from orchestrator.run import RunOptions, load_plan, run_plan
+    from tests.test_cli import component, write_ssd
+
+    shutil.copy(test_fmus["Counter"], tmp_path / "Counter.fmu")
+    ssd = write_ssd(tmp_path, "margin", [component("a", "Counter.fmu")], [], h=0.001, stop=0.5)
+    res = run_plan(load_plan(str(ssd)), RunOptions(realtime=True, workers=workers, name=run_name("margin")))
+    tick = res.stats["tick"]
+    assert tick["count"] == 500
+    assert 10.0 <= tick["spin_margin"] <= 100.0  # us: 1 ms period
+    # at 10 kHz a tenth of the period is 10 us, the least margin too: exactly 10 us
+    ssd10 = write_ssd(tmp_path, "margin10k", [component("a", "Counter.fmu")], [], h=0.0001, stop=0.05)
+    res10 = run_plan(load_plan(str(ssd10)), RunOptions(realtime=True, workers=workers, name=run_name("margin10k")))
+    assert res10.stats["tick"]["spin_margin"] == 10.0
+    # as fast as possible: no pacing, no margin reported
+    fast = run_plan(load_plan(str(ssd)), RunOptions(workers=workers, name=run_name("margin_fast")))
+    assert "spin_margin" not in fast.stats["tick"]

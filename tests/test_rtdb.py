@@ -157,6 +157,10 @@ def test_cli_clients_against_a_running_system(live):
     assert "cnt.ramp" in out.stdout and "[override]" in out.stdout
     out = rtcosim("stats", "--system", name)
     assert "tick turnaround" in out.stdout and "deadline misses" in out.stdout
+    import re
+
+    margin = re.search(r"spin before each release: ([\d.]+) us", out.stdout)  # a paced run's adapted margin
+    assert margin and 10 <= float(margin.group(1)) <= 0.1 * int(db.header["period_ns"]) / 1e3 + 1e-9
     out = rtcosim("events", "--system", name)
     assert "write" in out.stdout and "override" in out.stdout
     bad = rtcosim("get", "--system", name, "nope")
@@ -361,3 +365,40 @@ def test_a_truncated_database_stops_the_run_with_a_message_not_a_bus_error(live,
     rows = read_csv(out)
     counts = [int(float(r["cnt.count"])) for r in rows]
     assert len(rows) > 100 and counts == list(range(counts[0], counts[0] + len(rows)))  # every tick, no gap
+
+
+def _stats_row_of(durations_ns):
+    """A statistics row filled as tickloop.c's stat_add fills it (the same bin formula)."""
+    row = np.zeros((), dtype=L.STATS_ROW)
+    for ns in durations_ns:
+        row["hist"][L.hist_bin(int(ns))] += 1
+    row["count"], row["min"], row["max"], row["sum"] = len(durations_ns), min(durations_ns), max(durations_ns), \
+        sum(durations_ns)
+    return row
+
+
+def test_histogram_bins_hold_their_durations():
+    # every duration lies in [lower, upper) of its bin, and a bin is at most 1/16 of its lower edge wide
+    for ns in [0, 1, 15, 16, 17, 31, 32, 1000, 18_400, 65_535, 65_536, 10**9, 2**41 - 1]:
+        b = L.hist_bin(ns)
+        assert L.bin_lower_ns(b) <= ns < L.bin_upper_ns(b), ns
+        if ns >= 16:
+            assert L.bin_upper_ns(b) - L.bin_lower_ns(b) <= L.bin_lower_ns(b) / 16
+    assert L.hist_bin(2**45) == L.HIST_BINS - 1  # beyond the range: the last bin, not past the array
+
+
+def test_percentiles_from_the_histogram_within_a_bin_fraction():
+    from rtdb.database import summarize
+
+    # evenly spread turnarounds 10.000-29.999 us: median 20 us, p99 29.8 us (by hand)
+    even = list(range(10_000, 30_000))
+    st = summarize(_stats_row_of(even))
+    assert st["median"] == pytest.approx(20.0, abs=0.05)
+    assert st["p99"] == pytest.approx(29.8, abs=0.05)
+    assert st["min"] == 10.0 and st["max"] == 29.999
+    # all alike: every percentile is that value (clamped to the min and max seen)
+    st = summarize(_stats_row_of([18_300] * 100))
+    assert st["median"] == st["p99.9"] == 18.3
+    # two clusters: 90 % at 7 us, 10 % at 500 us: the median is 7, p99 500 (not a bin's edge)
+    st = summarize(_stats_row_of([7_000] * 900 + [500_000] * 100))
+    assert st["median"] == pytest.approx(7.0, rel=0.07) and st["p99"] == pytest.approx(500.0, rel=0.07)

@@ -354,6 +354,9 @@ def format_stats(stats: dict, *, realtime: bool = False) -> str:
         lines.append(f"  {label:<20} {st['count']:>8} {st['min']:>8.2f} {st['median']:>8.2f} {st['p99']:>8.2f} "
                      f"{st['p99.9']:>8.2f} {st['max']:>8.2f}" + (f"  {st['misses']:>6}" if realtime and name == "tick"
                                                                 else ""))
+    margin = stats.get("tick", {}).get("spin_margin") if isinstance(stats.get("tick"), dict) else None
+    if realtime and margin:
+        lines.append(f"  spin before each release: {margin:g} us (adapted to the measured wake-ups)")
     return "\n".join(lines)
 
 

@@ -14,9 +14,12 @@ _wakeup: list[int] = []  # this process's measured wake-up latency (measured onc
 
 
 def spin_margin_ns(period_ns: int) -> int:
-    """The spin before each release: twice this process's measured wake-up latency (its
-    90th percentile over 50 sleeps, measured once, ~15 ms) plus 5 us, at least 10 us and
-    at most a tenth of the period (the spin's share of one core)."""
+    """The initial spin before each release: twice this process's measured wake-up
+    latency (its 90th percentile over 50 sleeps of 200 us, measured once, ~15 ms) plus
+    5 us, at least 10 us and at most a tenth of the period (the spin's share of one core).
+    Only a start: the paced loop measures each of its own wake-ups and keeps the margin at
+    their 99th percentile + 5 us within the same bounds (engine/spin_adapt.h), because a
+    sleep of most of a 1 ms period wakes several times later than a 200 us one here."""
     from orchestrator.engine.loop import wakeup_latency_ns
 
     if not _wakeup:

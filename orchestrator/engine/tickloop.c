@@ -36,6 +36,8 @@
 #include <sys/mman.h>
 #include <sys/prctl.h>
 #include <sys/syscall.h>
+
+#include "spin_adapt.h"
 #include <unistd.h>
 #include <errno.h>
 #include <time.h>
@@ -134,6 +136,7 @@ static inline void bump(volatile int32_t *word, volatile int32_t *waiters) {
     if (__atomic_load_n(waiters, __ATOMIC_SEQ_CST)) futex_wake(word);
 }
 
+#define RT_SPIN_LEAD_NS 20000 /* the other workers wake this much earlier than the coordinator */
 struct tl_engine {
     double *f64;
     int64_t *i64;
@@ -172,6 +175,8 @@ struct tl_engine {
     sync_t *sync;
     int32_t me, n_workers;
     int64_t spin_ns;
+    /* paced: the spin margin before each release, adapted to this process's wake-ups */
+    spin_adapt_t adapt;
     /* manipulator: input profiles written into the store at each tick boundary */
     struct profile *prof;
     int32_t n_prof;
@@ -250,9 +255,10 @@ static void sleep_until(int64_t t_ns) {
 
 /* ---- statistics rows (tl_stats_row_t, tickloop.h) ---------------------------------- */
 static inline int hist_bin(int64_t ns) {
-    if (ns < 8) return ns < 0 ? 0 : (int)ns;
+    enum { SUB = 1 << TL_HIST_SUB_BITS };
+    if (ns < SUB) return ns < 0 ? 0 : (int)ns;
     int msb = 63 - __builtin_clzll((unsigned long long)ns);
-    int b = msb * 8 + (int)((ns >> (msb - 3)) & 7);
+    int b = msb * SUB + (int)((ns >> (msb - TL_HIST_SUB_BITS)) & (SUB - 1));
     return b > TL_HIST_BINS - 1 ? TL_HIST_BINS - 1 : b;
 }
 
@@ -1128,15 +1134,18 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
     if (e->sync) {
         e->sync->rt_wall0 = wall_ns0;
         e->sync->rt_n0 = n0;
-        e->sync->rt_spin = spin_ns + 20000; /* the others wake a little earlier than the coordinator */
+        e->sync->rt_spin = spin_ns + RT_SPIN_LEAD_NS; /* the others wake a little earlier than the coordinator */
         __atomic_store_n(&e->sync->rt_period, period_ns, __ATOMIC_RELEASE);
     }
+    /* spin_ns >= the period: --busy-wait (never sleeps); else the initial margin */
+    bool busy = spin_ns >= period_ns;
+    if (!busy && (e->adapt.period != period_ns)) spin_adapt_reset(&e->adapt, period_ns, spin_ns);
     while (n < n_to) {
         int64_t release = wall_ns0 + (n - n0) * period_ns;
         /* sleep until shortly before the release, then spin the rest: wake-up latency on
          * a virtual machine is tens of microseconds, which a sleep alone would add to
-         * every turnaround. The spin is bounded by spin_ns (a few % of one core). */
-        sleep_until(release - spin_ns);
+         * every turnaround. The margin adapts to the wake-ups measured (adapt_wake). */
+        if (!busy) spin_sleep_before(&e->adapt, release, 0);
         int64_t clock;
         while ((clock = now_ns()) < release) {}
         if (start_tick(e, n, clock) != TL_ST_OK) return TL_RUN_FAILED;
@@ -1151,6 +1160,7 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
         if (e->stats) {
             stat_add(e->stats, turnaround);
             if (missed) e->stats[0].misses++;
+            e->stats[0].spin_margin = busy ? period_ns : e->adapt.margin;
         }
         if (missed && e->misses) (*e->misses)++;
         if (e->ticks_done) *e->ticks_done = n;
@@ -1161,6 +1171,8 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
     }
     return n;
 }
+
+int64_t tl_spin_margin_ns(const engine_t *e) { return e->adapt.period ? e->adapt.margin : -1; }
 
 void tl_fail(const engine_t *e, int32_t *slave, int32_t *status, int64_t *tick, double *last_time) {
     *slave = e->fail_slave;
@@ -1233,8 +1245,16 @@ int64_t tl_worker_run(engine_t *e, int64_t n_from, int64_t n_to) {
          * benchmarks/realtime.py: +2.7 us median over the tick cost). */
         int64_t spin_through = 0;
         if (y->rt_period > 0 && __atomic_load_n(&y->go, __ATOMIC_ACQUIRE) < n) {
-            int64_t release = y->rt_wall0 + (n - y->rt_n0) * y->rt_period;
-            sleep_until(release - y->rt_spin);
+            int64_t period = y->rt_period, release = y->rt_wall0 + (n - y->rt_n0) * period;
+            /* rt_spin: the coordinator's initial margin + 20 us (the others wake a little
+             * earlier than it); a busy-waiting coordinator's is the period or more */
+            int64_t early = y->rt_spin - RT_SPIN_LEAD_NS;
+            if (early >= period) {
+                sleep_until(release - y->rt_spin);
+            } else {
+                if (e->adapt.period != period) spin_adapt_reset(&e->adapt, period, early);
+                spin_sleep_before(&e->adapt, release, RT_SPIN_LEAD_NS);
+            }
             if (e->spin_ns > 0) spin_through = release + e->spin_ns;
         }
         /* worker 0 releases: its steps time the sleep */

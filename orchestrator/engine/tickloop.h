@@ -139,8 +139,11 @@ typedef struct {
 
 /* ---- statistics: one row per measured duration (rtdb/layout.py STATS_ROW) ----------
  * row 0 the tick turnaround, row 1 + i slave i's step cost. Bin b of the histogram
- * counts durations whose top bits give 8 * msb + the next 3 bits (about 9 % wide). */
-#define TL_HIST_BINS 256
+ * counts durations whose top bits give 16 * msb + the next 4 bits (3-6 % wide, so that
+ * a median of 20 us is known within 1 us before interpolation; durations from 2^41 ns,
+ * about 37 minutes, share the last bin). */
+#define TL_HIST_SUB_BITS 4
+#define TL_HIST_BINS 656
 
 typedef struct {
     int64_t count;
@@ -149,7 +152,8 @@ typedef struct {
     int64_t max;
     int64_t sum; /* ns */
     int64_t misses;
-    int64_t pad[2];
+    int64_t spin_margin; /* row 0 of a paced run: the spin margin its loop uses now (ns) */
+    int64_t pad;
     int64_t hist[TL_HIST_BINS];
 } tl_stats_row_t;
 
@@ -197,6 +201,9 @@ void tl_finish(tl_engine_t *e, int64_t n);
 int64_t tl_run(tl_engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *attention);
 int64_t tl_run_rt(tl_engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *attention, int64_t wall_ns0,
                   int64_t n0, int64_t period_ns, int32_t stop_on_overrun, int64_t spin_ns);
+/* The spin margin a paced loop of this engine (tl_run_rt or a paced tl_worker_run) uses
+ * now, adapted to its measured wake-ups, in ns; -1 when it has not paced. */
+int64_t tl_spin_margin_ns(const tl_engine_t *e);
 void tl_fail(const tl_engine_t *e, int32_t *slave, int32_t *status, int64_t *tick, double *last_time);
 void tl_clear_fail(tl_engine_t *e);
 /* steps, last, max and total cost in ns */
