@@ -703,9 +703,9 @@ class Database:
             i += 1
             kind, raw = int(e["kind"]), int(e["value"])
             name = L.KIND_NAMES.get(kind, "?")
-            if kind in L.CONTROL_KINDS:
+            if kind in L.CONTROL_KINDS or kind in L.RUN_KINDS:
                 value = struct.unpack("<d", struct.pack("<q", raw))[0] if kind == L.RTF else (
-                    raw if kind == L.STEP else None)
+                    raw if kind in (L.STEP, *L.RUN_KINDS) else None)
                 out.append(Event(int(e["tick"]), None, value, name))
                 continue
             sig = self._slots.get((int(e["store"]), int(e["slot"])))

@@ -61,9 +61,14 @@ STATE_NAMES = ["created", "initializing", "running", "paused", "stopped", "faile
 # (store = slot = -1; value: STEP's tick count, RTF's factor as float64 bits)
 # STALE/FRESH: a client (an I/O bridge) says an input it drives went stale / fresh again;
 # the engine only logs them, with the tick they were seen at (value: none)
-WRITE, OVERRIDE, RELEASE, PAUSE, RESUME, STEP, STOP, RTF, REFUSED, STALE, FRESH = 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11
+# MISS/MISSES: the run's own, never queued by a client: a missed deadline (tick n reached
+# after the release of tick n + 1; value: its turnaround in ns), and MISSES, the count of
+# those beyond what the loop itemises between two chunks (64; value: the count)
+WRITE, OVERRIDE, RELEASE, PAUSE, RESUME, STEP, STOP, RTF, REFUSED, STALE, FRESH, MISS, MISSES = range(1, 14)
 KIND_NAMES = {WRITE: "write", OVERRIDE: "override", RELEASE: "release", PAUSE: "pause", RESUME: "resume",
-              STEP: "step", STOP: "stop", RTF: "rtf", REFUSED: "refused", STALE: "stale", FRESH: "fresh"}
+              STEP: "step", STOP: "stop", RTF: "rtf", REFUSED: "refused", STALE: "stale", FRESH: "fresh",
+              MISS: "miss", MISSES: "misses"}
+RUN_KINDS = (MISS, MISSES)  # logged by the run itself, with an integer value
 SIGNAL_KINDS = (WRITE, OVERRIDE, RELEASE, STALE, FRESH)  # queue entries that name a signal
 NOTE_KINDS = (STALE, FRESH)  # logged only: they change no value
 CONTROL_KINDS = (PAUSE, RESUME, STEP, STOP, RTF)

@@ -587,7 +587,8 @@ def test_recorder_attached_from_another_process_gets_every_tick(sysdir, tmp_path
     for col in ("u", "int.x", "dist", "cnt.count"):
         ref = [float(r[col]) for r in rows] if col != "cnt.count" else [int(r[col]) for r in rows]
         assert same_bits(rec.values(col), np.array(ref)), col
-    assert rec.events and all(e.name == "u" and e.kind == "write" for e in rec.events)
+    writes = [e for e in rec.events if e.kind not in ("miss", "misses")]  # the run's own misses (real time) aside
+    assert writes and all(e.name == "u" and e.kind == "write" for e in writes)
     assert rec.metadata["fmus"][0]["guid"]  # provenance read from the system file the catalog names
 
 

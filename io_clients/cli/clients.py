@@ -101,6 +101,10 @@ def _cmd_events(args) -> int:
     with _open(args) as db:
         for ev in db.events():
             value = "" if ev.value is None else f" {_fmt(ev.value)}"
+            if ev.kind == "miss":
+                value = f" turnaround {ev.value / 1e3:.1f} us"
+            elif ev.kind == "misses":
+                value = f" {ev.value} more in that chunk (not itemised)"
             print(f"tick {ev.tick:>10}  {ev.kind:<8} {ev.name or '(run)'}{value}")
     return 0
 

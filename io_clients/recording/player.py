@@ -250,7 +250,7 @@ class _Player:
                 code = L.KIND_CODES.get(e.kind)
                 if code is None:
                     continue
-                if code in L.CONTROL_KINDS:
+                if code in L.CONTROL_KINDS or code in L.RUN_KINDS:  # shown as they were logged, never applied
                     db.log_event(e.tick, code, None, e.value)
                     continue
                 sig = self._by_name.get(e.name)

@@ -51,11 +51,13 @@ FORMAT = "rtcosim-recording/1"
 ROWS_PER_ENCODE = 64  # rows encoded per numpy pass (keeps the working set in cache)
 EVENT_SCHEMA = {
     "title": "rtcosim.Event", "type": "object",
-    "description": "A client write, override, release or refused write of a signal, or a run-control command "
-                   "(pause, resume, step, stop, rtf: no name), applied at a tick boundary",
+    "description": "A client write, override, release or refused write of a signal, a client's note on an input "
+                   "(stale, fresh), or a run-control command (pause, resume, step, stop, rtf: no name), applied at "
+                   "a tick boundary; or a missed deadline of a real-time run (miss: the tick reached late, value "
+                   "its turnaround in ns; misses: how many more in that chunk, not itemised)",
     "properties": {"tick": {"type": "integer"}, "time": {"type": "number"},
-                   "kind": {"type": "string", "enum": ["write", "override", "release", "refused", "pause", "resume",
-                                                       "step", "stop", "rtf"]},
+                   "kind": {"type": "string", "enum": ["write", "override", "release", "refused", "stale", "fresh",
+                                                       "pause", "resume", "step", "stop", "rtf", "miss", "misses"]},
                    "name": {"type": ["string", "null"]},
                    "value": {"type": ["number", "integer", "boolean", "null", "string"]}},
 }

@@ -205,6 +205,15 @@ class TickLoop:
         return self._lib.tl_run_rt(self._e, n_from, n_to, self._attn(attention), wall_ns0, n0, period_ns,
                                    int(stop_on_overrun), spin_ns)
 
+    def take_misses(self) -> tuple[list[tuple[int, int]], int]:
+        """The deadline misses of paced runs since the last call: [(tick, turnaround ns)],
+        oldest first, and how many more there were beyond what the loop keeps (counted only)."""
+        cap = int(self._lib.TL_MISS_RING)
+        ticks, turns, untold = (self._ffi.new("int64_t[]", cap), self._ffi.new("int64_t[]", cap),
+                                self._ffi.new("int64_t *"))
+        n = int(self._lib.tl_take_misses(self._e, ticks, turns, cap, untold))
+        return [(int(ticks[i]), int(turns[i])) for i in range(n)], int(untold[0])
+
     def spin_margin_ns(self) -> int:
         """The spin margin the paced loop uses now (adapted to its wake-ups), ns; -1: not paced."""
         return int(self._lib.tl_spin_margin_ns(self._e))

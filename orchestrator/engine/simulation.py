@@ -424,6 +424,7 @@ class Engine:
             reached = self._loop.run(self.tick, to_tick, attention)
         else:
             reached = self._loop.run_realtime(self.tick, to_tick, attention, *pacing)
+            self._log_misses()
         if reached <= TL.RUN_OVERRUN:
             self.tick = TL.RUN_OVERRUN - reached
             raise SimulationError(f"deadline missed at tick {self.tick} (t={self.plan.tick_time(self.tick):.6g} s): "
@@ -472,12 +473,24 @@ class Engine:
             self.last_tick_pending = True
         return self.ended
 
-    def log_control(self, kind: str, value=None, *, name: str | None = None) -> None:
-        """Log a run-control command (or a refused write) applied at this tick boundary."""
-        ev = Event(self.tick, name, value, kind)
+    def _log_misses(self) -> None:
+        """Each deadline the paced loop missed since the last chunk, as a "miss" event at
+        the tick reached late (value: its turnaround, ns); beyond the 64 the loop keeps
+        between chunks, one "misses" event with the count."""
+        misses, untold = self._loop.take_misses()
+        for tick, turnaround_ns in misses:
+            self._log(Event(tick, None, turnaround_ns, "miss"))
+        if untold:
+            self._log(Event(misses[-1][0] if misses else self.tick, None, untold, "misses"))
+
+    def _log(self, ev) -> None:
         self.events.append(ev)
         if self._on_event is not None:
             self._on_event(ev)
+
+    def log_control(self, kind: str, value=None, *, name: str | None = None) -> None:
+        """Log a run-control command (or a refused write) applied at this tick boundary."""
+        self._log(Event(self.tick, name, value, kind))
 
     def step_cost(self) -> dict[str, tuple[int, int, int, int]]:
         """Per component stepped here: (steps, last ns, max ns, total ns)."""

@@ -177,6 +177,10 @@ struct tl_engine {
     int64_t spin_ns;
     /* paced: the spin margin before each release, adapted to this process's wake-ups */
     spin_adapt_t adapt;
+    /* paced: the deadline misses since the caller last took them (tl_take_misses) */
+    int64_t miss_tick[TL_MISS_RING], miss_turnaround[TL_MISS_RING];
+    int32_t n_miss;
+    int64_t miss_untold; /* misses beyond the ring since the last take: counted only */
     /* manipulator: input profiles written into the store at each tick boundary */
     struct profile *prof;
     int32_t n_prof;
@@ -1163,12 +1167,30 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
             e->stats[0].spin_margin = busy ? period_ns : e->adapt.margin;
         }
         if (missed && e->misses) (*e->misses)++;
+        if (missed) {
+            if (e->n_miss < TL_MISS_RING) {
+                e->miss_tick[e->n_miss] = n; /* tick n was reached late (like ticks_done) */
+                e->miss_turnaround[e->n_miss++] = turnaround;
+            } else {
+                e->miss_untold++;
+            }
+        }
         if (e->ticks_done) *e->ticks_done = n;
         if (ended_at(e, n)) return TL_RUN_FAILED;
         if (missed && stop_on_overrun) return TL_RUN_OVERRUN - n;
         if (attention && *attention) break;
         if (e->rec_cap && e->rec_count >= e->rec_cap) break;
     }
+    return n;
+}
+
+int32_t tl_take_misses(engine_t *e, int64_t *ticks, int64_t *turnaround_ns, int32_t cap, int64_t *untold) {
+    int32_t n = e->n_miss < cap ? e->n_miss : cap;
+    memcpy(ticks, e->miss_tick, (size_t)n * sizeof *ticks);
+    memcpy(turnaround_ns, e->miss_turnaround, (size_t)n * sizeof *turnaround_ns);
+    *untold = e->miss_untold + (e->n_miss - n);
+    e->n_miss = 0;
+    e->miss_untold = 0;
     return n;
 }
 
