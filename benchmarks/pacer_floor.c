@@ -10,7 +10,11 @@
  *
  * The spin margin adapts to the wake-ups measured exactly as the tick loop's does (the
  * same header, orchestrator/engine/spin_adapt.h), from SPIN_NS; SPIN_NS >= PERIOD_NS
- * never sleeps (--busy-wait). The last field of the output is the margin it ended with (us).
+ * never sleeps (--busy-wait).
+ *
+ * Output, one line: median p99 p99.9 max (turnaround, us) misses margin (us, at the end)
+ * episodes (runs of consecutive misses: one stall misses several ticks in a row) and the
+ * first release (CLOCK_MONOTONIC ns).
  *
  * Usage: pacer_floor PERIOD_NS TICKS SPIN_NS [CPUS [PRIORITY [FIRST_RELEASE_NS]]]
  *   CPUS: comma-separated CPU numbers, one thread each ("-" or absent: one thread, unpinned)
@@ -120,18 +124,21 @@ int main(int argc, char **argv) {
     int failed = 0;
     for (int i = 0; i < n; i++) { pthread_join(th[i], NULL); failed |= p[i].failed; }
     if (failed) return 3;
-    long misses = 0;
+    long misses = 0, episodes = 0; /* episodes: runs of consecutive misses (one stall misses several) */
     int64_t *ta = p[0].ta; /* the tick's turnaround: its latest thread's */
     for (int64_t k = 0; k < ticks; k++) {
         for (int i = 1; i < n; i++)
             if (p[i].ta[k] > ta[k]) ta[k] = p[i].ta[k];
-        if (ta[k] > period) misses++;
+        if (ta[k] > period) {
+            misses++;
+            if (k == 0 || ta[k - 1] <= period) episodes++;
+        }
     }
     qsort(ta, (size_t)ticks, sizeof *ta, cmp);
     int64_t margin = 0;
     for (int i = 0; i < n; i++)
         if (p[i].adapt.margin > margin) margin = p[i].adapt.margin;
-    printf("%.2f %.2f %.2f %.2f %ld %.1f\n", ta[ticks / 2] / 1e3, ta[(int64_t)(ticks * 0.99)] / 1e3,
-           ta[(int64_t)(ticks * 0.999)] / 1e3, ta[ticks - 1] / 1e3, misses, margin / 1e3);
+    printf("%.2f %.2f %.2f %.2f %ld %.1f %ld %lld\n", ta[ticks / 2] / 1e3, ta[(int64_t)(ticks * 0.99)] / 1e3,
+           ta[(int64_t)(ticks * 0.999)] / 1e3, ta[ticks - 1] / 1e3, misses, margin / 1e3, episodes, (long long)t0);
     return 0;
 }

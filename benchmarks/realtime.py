@@ -26,10 +26,14 @@ alone: 3 misses in 100,000 ticks one hour, 55 the next), and what runs on the ot
 counts too: a busy CPU 0 doubles the misses of the floor on CPU 1 (benchmarks/RESULTS.md).
 So the floor that is measured the same way as the run is the one beside it: the same
 seconds, the same CPUs and priority, the same load on the other CPUs. Each row's ratio is
-the run's misses over that floor's, scaled to the run's ticks (1 miss when the floor had
-none, so the ratio stays finite), with its 95 % interval; the ratio to the floor alone
-(before + after) is printed beside it. A busy-wait row has no floor beside it (below), so
-its ratio is to the floor alone. The headline is the worst row's ratio:
+the run's misses in the ticks the floor stood beside it (the run logs each miss as an event
+with its tick; the floor starts once the run ticks and stops shortly before its end) over
+that floor's misses, scaled to the same ticks (1 miss when the floor had none, so the
+ratio stays finite), with its 95 % interval; the ratio to the floor alone (before + after)
+is printed beside it, and how many runs of consecutive ticks the misses came in (one host
+stall of several periods misses several ticks in a row). A busy-wait row has no floor
+beside it (below), so its ratio is the whole run's to the floor alone. The headline is the
+worst row's ratio:
 
     python benchmarks/realtime.py [--quick] [--seconds S] [--only default|bench|busy]
 
@@ -196,9 +200,9 @@ def pacer_floor(seconds: float, period_ns: int, spin_ns: int, layout: Layout, fi
         out, err = proc.communicate()
         if proc.returncode != 0:
             return None
-        med, p99, p999, mx, misses, margin = out.split()
+        med, p99, p999, mx, misses, margin, episodes, first = out.split()
         return {"count": ticks, "median": float(med), "p99": float(p99), "p99.9": float(p999), "max": float(mx),
-                "misses": int(misses), "margin": float(margin)}
+                "misses": int(misses), "margin": float(margin), "episodes": int(episodes), "first_ns": int(first)}
     return result
 
 
@@ -245,9 +249,13 @@ def floor_beside(name: str, seconds: float, period_ns: int, spin_ns: int, layout
             while db.tick < 20 and time.monotonic() < give_up:  # ticking, past its start
                 time.sleep(0.005)
             first = release_phase_ns(db, period_ns) + period_ns // 2
-            left = seconds - db.tick * period_ns / 1e9 - 0.3  # until shortly before the run's end
+            tick_at, t_at = int(db.tick), time.monotonic_ns()
+            left = seconds - tick_at * period_ns / 1e9 - 0.3  # until shortly before the run's end
         if left > 0.1:
-            out["row"] = pacer_floor(left, period_ns, spin_ns, layout, first)()
+            row = pacer_floor(left, period_ns, spin_ns, layout, first)()
+            if row:  # the run's ticks it stood beside: from its first release on, as many as it ran
+                row["from_tick"] = tick_at + (row["first_ns"] - t_at) // period_ns
+            out["row"] = row
     thread = threading.Thread(target=body, daemon=True)
     thread.start()
 
@@ -264,8 +272,9 @@ def fifo_permitted(allowed: list[int]) -> bool:
 
 
 def _merge(*rows: dict) -> dict:
-    """Floor runs as one row: ticks and misses added, percentiles the worse."""
+    """Floor runs as one row: ticks, misses and episodes added, percentiles the worse."""
     return {"count": sum(r["count"] for r in rows), "misses": sum(r["misses"] for r in rows),
+            "episodes": sum(r["episodes"] for r in rows),
             **{k: max(r[k] for r in rows) for k in ("median", "p99", "p99.9", "max")}}
 
 
@@ -285,6 +294,21 @@ def _ratio_interval(run: dict, floor: dict) -> tuple[float, float]:
     hi = beta.ppf(0.975, a + 1, k - a) if a < k else 1.0
     to_ratio = lambda p: float("inf") if p >= 1.0 else p / (1.0 - p) * tb / ta  # noqa: E731
     return to_ratio(lo), to_ratio(hi)
+
+
+def _episodes(ticks: list[int]) -> int:
+    """Runs of consecutive ticks among the sorted ``ticks`` (one stall misses several)."""
+    return sum(1 for i, t in enumerate(ticks) if i == 0 or t != ticks[i - 1] + 1)
+
+
+def _run_misses(res, window: tuple[int, int] | None = None) -> list[int]:
+    """The ticks the run reached late (its "miss" events; a "misses" count at its tick),
+    within ``window`` = [first, end) when given."""
+    out = []
+    for e in res.events:
+        if e.kind in ("miss", "misses") and (window is None or window[0] <= e.tick < window[1]):
+            out.extend([e.tick] * (1 if e.kind == "miss" else int(e.value)))
+    return sorted(out)
 
 
 def _ratio(run: dict, floor: dict) -> float:
@@ -393,11 +417,21 @@ def main() -> None:
             rows.append(("  floor beside it", beside))
         rows.append(("  floor alone, before + after", alone))
         floor = beside or alone  # measured the same way: at the same time (see the docstring)
-        ratio = _ratio(st, floor)
-        lo, hi = _ratio_interval(st, floor)
-        rows.append((f"  misses {st['misses']} vs the floor {'beside' if beside else 'alone'} {floor['misses']} in "
+        if beside:  # the run's misses in the ticks the floor stood beside it
+            window = (beside["from_tick"], beside["from_tick"] + beside["count"])
+            late = _run_misses(res, window)
+            same = {"misses": len(late), "count": beside["count"]}
+        else:
+            late = _run_misses(res)
+            same = {"misses": len(late), "count": st["count"]}
+        ratio = _ratio(same, floor)
+        lo, hi = _ratio_interval(same, floor)
+        outside = st["misses"] - len(late) if beside else 0
+        rows.append((f"  misses {same['misses']} (in {_episodes(late)} runs of consecutive ticks) vs the floor "
+                     f"{'beside' if beside else 'alone'} {floor['misses']} (in {floor['episodes']}) in "
                      f"{floor['count']} ticks: ratio {ratio:.2f}, 95 % interval {lo:.2f}-{hi:.2f}"
-                     + (f" (vs the floor alone {_ratio(st, alone):.2f}: {alone['misses']} in {alone['count']})"
+                     + (f"; {outside} more outside the floor's window (start, end)" if beside else "")
+                     + (f"; vs the floor alone {_ratio(st, alone):.2f} ({alone['misses']} in {alone['count']})"
                         if beside else "") + f"; rows {recorded}, snapshots {snaps}", None))
         margins = [r["margin"] for r in (before, beside, after) if r and "margin" in r]
         if not busy and margins:
@@ -408,7 +442,7 @@ def main() -> None:
                 rows.append((f"  note: {note}", None))
         splits.append((label, pairs))
         if worst is None or ratio > worst[0]:
-            worst = (ratio, lo, hi, label, st["misses"], floor["misses"])
+            worst = (ratio, lo, hi, label, same["misses"], floor["misses"])
     print(f"{'run':<40} {'ticks':>7} {'median':>8} {'p99':>8} {'p99.9':>8} {'max':>9} {'misses':>7}   [turnaround us]")
     for label, st in rows:
         if st is None:
