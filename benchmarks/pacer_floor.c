@@ -134,6 +134,15 @@ int main(int argc, char **argv) {
             if (k == 0 || ta[k - 1] <= period) episodes++;
         }
     }
+    const char *dump = getenv("PACER_FLOOR_MISSES"); /* a file for the ticks that missed (diagnosis) */
+    if (dump) {
+        FILE *f = fopen(dump, "w");
+        if (f) {
+            for (int64_t k = 0; k < ticks; k++)
+                if (ta[k] > period) fprintf(f, "%lld %lld\n", (long long)k, (long long)ta[k]);
+            fclose(f);
+        }
+    }
     qsort(ta, (size_t)ticks, sizeof *ta, cmp);
     int64_t margin = 0;
     for (int i = 0; i < n; i++)

@@ -63,7 +63,7 @@ STATE_NAMES = ["created", "initializing", "running", "paused", "stopped", "faile
 # the engine only logs them, with the tick they were seen at (value: none)
 # MISS/MISSES: the run's own, never queued by a client: a missed deadline (tick n reached
 # after the release of tick n + 1; value: its turnaround in ns), and MISSES, the count of
-# those beyond what the loop itemises between two chunks (64; value: the count)
+# those beyond what the loop itemises between two chunks (256; value: the count)
 WRITE, OVERRIDE, RELEASE, PAUSE, RESUME, STEP, STOP, RTF, REFUSED, STALE, FRESH, MISS, MISSES = range(1, 14)
 KIND_NAMES = {WRITE: "write", OVERRIDE: "override", RELEASE: "release", PAUSE: "pause", RESUME: "resume",
               STEP: "step", STOP: "stop", RTF: "rtf", REFUSED: "refused", STALE: "stale", FRESH: "fresh",

@@ -140,19 +140,19 @@ def test_the_spin_margin_adapts_to_the_wake_ups_within_its_bounds(tmp_path, test
 def test_every_missed_deadline_is_an_event_with_its_tick_and_turnaround(test_fmus, workers):
     """A step that costs about 20 periods (MassSpring, 100,000 RK4 sub-steps of ~20 ns at a
     100 us period) misses every deadline: each is a "miss" event at the tick reached late,
-    its value the turnaround (> the period); beyond the 64 the loop keeps per chunk, one
+    its value the turnaround (> the period); beyond the 256 the loop keeps per chunk, one
     "misses" event counts the rest, so the events account for every miss counted."""
     from orchestrator.plan import build_plan
     from orchestrator.run import RunOptions, run_plan
     from tests.test_parallel import _spring, _system
 
-    plan = build_plan(_system([_spring(test_fmus, "s", 100_000)], h=1e-4, stop=0.01))
+    plan = build_plan(_system([_spring(test_fmus, "s", 100_000)], h=1e-4, stop=0.03))
     res = run_plan(plan, RunOptions(realtime=True, workers=workers, name=run_name("misses")))
     tick = res.stats["tick"]
-    assert tick["count"] == 100 and tick["misses"] == 100
+    assert tick["count"] == 300 and tick["misses"] == 300
     itemised = [e for e in res.events if e.kind == "miss"]
     counted = [e for e in res.events if e.kind == "misses"]
-    assert len(itemised) == 64 and [e.tick for e in itemised] == list(range(1, 65))  # all 100 ticks in one chunk
+    assert len(itemised) == 256 and [e.tick for e in itemised] == list(range(1, 257))  # all 300 ticks: one chunk
     assert all(e.value > 100_000 for e in itemised) and all(e.name is None for e in itemised)
     assert [e.value for e in itemised] == sorted(e.value for e in itemised)  # absolute deadlines: later and later
-    assert len(counted) == 1 and counted[0].value == 100 - 64
+    assert len(counted) == 1 and counted[0].value == 300 - 256

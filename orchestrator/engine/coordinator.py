@@ -39,8 +39,12 @@ PAUSE_POLL_S = 0.001
 class _Control:
     """Run-control state of one run (the coordinator's only)."""
 
-    def __init__(self, engine: Engine, db, options, sync):
+    def __init__(self, engine: Engine, db, options, sync, *, fed_elsewhere: bool = False):
         self.engine, self.db, self.sync = engine, db, sync
+        # fed_elsewhere: no serve() between chunks (a worker process; the supervisor feeds
+        # the observers from the history ring, the loop itself waits for it): the chunks
+        # can be long, see rebase()
+        self.fed_elsewhere = fed_elsewhere
         self.paused = False
         self.budget = 0  # ticks still to run before pausing again (step N)
         self.stop_on_overrun = options.on_overrun == "stop"
@@ -64,12 +68,20 @@ class _Control:
             spin_ns = period_ns if self.busy_wait else rt.spin_margin_ns(period_ns)
             self.pacing = (time.monotonic_ns() + 1_000_000, self.engine.tick, period_ns, self.stop_on_overrun,
                            spin_ns)
-            self.chunk = max(1, round(rt.CHUNK_WALL_S * 1e9 / period_ns))
+            # between two chunks this process runs Python at the workers' priority on their
+            # CPU, tens of us (measured: 20 us median, 130 us at worst): at 10 kHz with
+            # 50 ms chunks that delayed the tick after every boundary and whatever else was
+            # due on that CPU then (benchmarks/RESULTS.md), so a worker process that feeds
+            # nothing comes back 2 times a second, not 20; clients' writes and commands
+            # still reach it at the next tick (the attention word ends a chunk early)
+            wall = rt.CHUNK_WALL_WORKER_S if self.fed_elsewhere else rt.CHUNK_WALL_S
+            self.chunk = max(1, round(wall * 1e9 / period_ns))
         else:
             period_ns = 0
             self.pacing = None
             self.chunk = rt.CHUNK_TICKS
-        self.chunk = min(self.chunk, self._history_chunk)
+        if not self.fed_elsewhere:  # serve() drains the history ring between chunks
+            self.chunk = min(self.chunk, self._history_chunk)
         db.header["period_ns"] = period_ns
         db.header["rtf"] = self.rtf if self.rtf > 0 else 0.0
         db.header["realtime"] = 1 if self.rtf > 0 else 0
@@ -124,7 +136,7 @@ def coordinate(engine: Engine, db, options, *, serve=None, sync=None) -> RunEnd:
     chunks (in one process: feed the observers); ``sync`` is the multi-worker hand-off
     block (numpy view), whose pacing words the other workers read. Raises what
     ``Engine.advance`` raises (a failing FMU, a missed deadline with on_overrun='stop')."""
-    ctl = _Control(engine, db, options, sync)
+    ctl = _Control(engine, db, options, sync, fed_elsewhere=serve is None)
     attention = db.addr("attention")
     header = db.header
     header["run_state"] = L.RUNNING

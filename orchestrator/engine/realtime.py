@@ -8,7 +8,8 @@ from __future__ import annotations
 from orchestrator.engine.simulation import Engine
 
 CHUNK_TICKS = 2000
-CHUNK_WALL_S = 0.05
+CHUNK_WALL_S = 0.05  # paced, with observers fed between chunks (one process)
+CHUNK_WALL_WORKER_S = 0.5  # paced, a worker process (nothing to feed between chunks)
 SPIN_MIN_NS = 10_000
 _wakeup: list[int] = []  # this process's measured wake-up latency (measured once)
 

@@ -475,7 +475,7 @@ class Engine:
 
     def _log_misses(self) -> None:
         """Each deadline the paced loop missed since the last chunk, as a "miss" event at
-        the tick reached late (value: its turnaround, ns); beyond the 64 the loop keeps
+        the tick reached late (value: its turnaround, ns); beyond the 256 the loop keeps
         between chunks, one "misses" event with the count."""
         misses, untold = self._loop.take_misses()
         for tick, turnaround_ns in misses:

@@ -204,7 +204,7 @@ int64_t tl_run_rt(tl_engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t
 /* The deadline misses of tl_run_rt since the last call: up to `cap` of them (tick and
  * turnaround, ns) into the arrays, oldest first; *untold = how many more there were (the
  * loop keeps TL_MISS_RING between calls, the rest it only counts). Returns how many. */
-#define TL_MISS_RING 64
+#define TL_MISS_RING 256
 int32_t tl_take_misses(tl_engine_t *e, int64_t *ticks, int64_t *turnaround_ns, int32_t cap, int64_t *untold);
 /* The spin margin a paced loop of this engine (tl_run_rt or a paced tl_worker_run) uses
  * now, adapted to its measured wake-ups, in ns; -1 when it has not paced. */
