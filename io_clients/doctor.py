@@ -178,7 +178,7 @@ def check_steal(proc_root: Path, seconds: float = 1.0, sleep: Callable[[float], 
 
 
 def _wakeup_lateness(period_ns: int) -> tuple[int, int] | None:
-    """The median and 99th-percentile lateness (ns) of sleeps of a paced 1 kHz loop (the
+    """The median and 99th-percentile lateness (ns) of 100 sleeps of a paced 1 kHz loop (the
     period less the margin), measured in a forked child on the last usable CPU (where
     `--cpus` puts a single worker), so this process keeps its placement; None: unknown."""
     cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
@@ -192,7 +192,7 @@ def _wakeup_lateness(period_ns: int) -> tuple[int, int] | None:
             from orchestrator.api import wakeup_lateness_ns
 
             sleep = period_ns - period_ns // 10
-            values = [wakeup_lateness_ns(sleep, samples=60, permille=p) for p in (500, 990)]
+            values = wakeup_lateness_ns(sleep, samples=100, permilles=(500, 990))
             os.write(write_fd, " ".join(map(str, values)).encode())
             os._exit(0)
         except BaseException:

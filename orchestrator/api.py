@@ -165,11 +165,12 @@ def expectation_passes(expectation, value: float) -> bool:
     return scenario.passes(expectation, value)
 
 
-def wakeup_lateness_ns(sleep_ns: int, *, samples: int = 60, permille: int = 990) -> int:
-    """How late this thread wakes from an absolute ``sleep_ns`` sleep on CLOCK_MONOTONIC
-    (timer slack 1 ns, as the paced loop sleeps): the ``permille``-th of ``samples``
-    overshoots, in ns (-1 when it cannot be measured). ``rtcosim doctor`` reports it; the
-    paced loop adapts its spin margin to the same measure (engine/spin_adapt.h)."""
-    from orchestrator.engine.loop import wakeup_latency_ns
+def wakeup_lateness_ns(sleep_ns: int, *, samples: int = 60, permilles=(500, 990)) -> list[int]:
+    """How late this thread wakes from absolute ``sleep_ns`` sleeps on CLOCK_MONOTONIC
+    (timer slack 1 ns, as the paced loop sleeps): the given percentiles (permille each) of
+    one series of ``samples`` overshoots, in ns (-1 each when they cannot be measured).
+    ``rtcosim doctor`` and benchmarks/wakeup.py report it; the paced loop adapts its spin
+    margin to the same measure (engine/spin_adapt.h)."""
+    from orchestrator.engine.loop import wakeup_percentiles_ns
 
-    return wakeup_latency_ns(samples=samples, sleep_ns=sleep_ns, permille=permille)
+    return wakeup_percentiles_ns(sleep_ns, permilles, samples=samples)

@@ -325,3 +325,16 @@ def wakeup_latency_ns(samples: int = 50, sleep_ns: int = 200_000, permille: int 
     """This process's measured wake-up latency: the permille-th overshoot of ``samples``
     absolute sleeps of ``sleep_ns``."""
     return int(_lib().tl_wakeup_latency_ns(samples, sleep_ns, permille))
+
+
+def wakeup_percentiles_ns(sleep_ns: int, permilles, samples: int = 200) -> list[int]:
+    """Several percentiles (permille each) of one series of ``samples`` absolute sleeps of
+    ``sleep_ns``: their overshoots in ns ([-1, ...] when they cannot be measured)."""
+    from orchestrator.native import load
+
+    ffi, lib = load("tickloop")
+    want = ffi.new("int32_t[]", [int(p) for p in permilles])
+    out = ffi.new("int64_t[]", len(want))
+    if lib.tl_wakeup_percentiles(samples, sleep_ns, want, len(want), out) != 0:
+        return [-1] * len(want)
+    return [int(v) for v in out]

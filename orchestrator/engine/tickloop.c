@@ -1340,8 +1340,8 @@ static int cmp_i64(const void *a, const void *b) {
     return (x > y) - (x < y);
 }
 
-int64_t tl_wakeup_latency_ns(int32_t samples, int64_t sleep_ns, int32_t permille) {
-    if (samples < 1 || samples > 10000) return -1;
+int32_t tl_wakeup_percentiles(int32_t samples, int64_t sleep_ns, const int32_t *permilles, int32_t n, int64_t *out) {
+    if (samples < 1 || samples > 100000 || n < 1) return -1;
     int64_t *late = malloc((size_t)samples * sizeof *late);
     if (!late) return -1;
     prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
@@ -1351,8 +1351,16 @@ int64_t tl_wakeup_latency_ns(int32_t samples, int64_t sleep_ns, int32_t permille
         late[i] = now_ns() - target;
     }
     qsort(late, (size_t)samples, sizeof *late, cmp_i64);
-    int64_t q = (int64_t)samples * permille / 1000;
-    int64_t v = late[q < samples ? q : samples - 1];
+    for (int32_t j = 0; j < n; j++) {
+        int64_t q = (int64_t)samples * permilles[j] / 1000;
+        out[j] = late[q < samples ? q : samples - 1];
+    }
     free(late);
+    return 0;
+}
+
+int64_t tl_wakeup_latency_ns(int32_t samples, int64_t sleep_ns, int32_t permille) {
+    int64_t v = -1;
+    if (samples > 10000 || tl_wakeup_percentiles(samples, sleep_ns, &permille, 1, &v) != 0) return -1;
     return v;
 }

@@ -221,6 +221,9 @@ int32_t tl_rt_prepare(int64_t stack_bytes, int32_t lock_memory);
 /* The wake-up latency of this process: the given permille (e.g. 900) of `samples`
  * overshoots of an absolute clock_nanosleep of sleep_ns, in ns. */
 int64_t tl_wakeup_latency_ns(int32_t samples, int64_t sleep_ns, int32_t permille);
+/* The same, several percentiles of one series: out[j] = the permilles[j]-th overshoot;
+ * 0, or -1 (bad arguments, no memory). */
+int32_t tl_wakeup_percentiles(int32_t samples, int64_t sleep_ns, const int32_t *permilles, int32_t n, int64_t *out);
 
 /* Multi-worker runs. */
 int64_t tl_sync_size(void);
