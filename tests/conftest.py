@@ -18,6 +18,15 @@ TEST_FMU_DIR = REPO_ROOT / "build" / "test-fmus"
 SHARED = REPO_ROOT.parent / "shared"
 
 
+RUN_OWN_KINDS = ("miss", "misses")  # events a real-time run logs itself (missed deadlines)
+
+
+def client_events(events):
+    """The events clients caused (writes, notes, commands), without the run's own missed
+    deadlines, which a real-time run on a loaded machine may log at any tick."""
+    return [e for e in events if e.kind not in RUN_OWN_KINDS]
+
+
 @contextlib.contextmanager
 def live_system(system, *, stop_timeout: float = 20):
     """``(name, Database)`` of ``system`` (an .ssd/.ssp path) running in real time until stopped,

@@ -21,6 +21,7 @@ import pytest
 from io_clients.bench import Bench, BenchError, CheckFailed, Trace, convert, parse_quantity
 from io_clients.bench.units import to_signal_unit
 from rtdb import RtcosimError
+from tests.conftest import client_events
 
 pytest_plugins = ["pytester"]
 
@@ -201,7 +202,7 @@ def test_resume_in_real_time_then_pause_and_step_again(small):
         time.sleep(0.05)
         assert bench.tick == held and not bench.realtime
         assert bench.step(3) == held + 3
-        kinds = [e.kind for e in bench.events()]
+        kinds = [e.kind for e in client_events(bench.events())]
         assert kinds[:4] == ["pause", "rtf", "resume", "pause"] and kinds[-1] == "step"
 
 

@@ -26,6 +26,7 @@ import rtdb
 from io_clients.bridges import Bridge, BridgeError, MappingError, load_mapping, read_status
 from tests.test_cli import component, rtcosim, write_ssd
 from tests.test_run_control import _start, _wait
+from tests.conftest import client_events
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -357,7 +358,7 @@ def test_stale_stop_stops_the_run_from_the_io_command(tmp_path, live):
     assert "stale 1" in r.stderr
     stdout, stderr = proc.communicate(timeout=30)
     assert proc.returncode == 0 and "stopped by a client" in stdout, stderr
-    assert [(e.kind, e.name) for e in db.events()] == [("stale", "i.u"), ("stop", None)]
+    assert [(e.kind, e.name) for e in client_events(db.events())] == [("stale", "i.u"), ("stop", None)]
 
 
 # ---- the CLI ---------------------------------------------------------------------------------------------------

@@ -17,6 +17,7 @@ import rtdb
 from orchestrator.errors import RtdbError
 from rtdb import layout as L
 from tests.test_cli import component, read_csv, rtcosim, write_ssd
+from tests.conftest import client_events
 
 
 def start_run(ssd, *args):
@@ -127,7 +128,7 @@ def test_override_is_visible_to_every_client_and_released(live):
         while time.monotonic() < deadline and other.overrides():
             time.sleep(0.01)
         assert other.overrides() == {}
-        assert [e.kind for e in other.events()] == ["override", "release"]
+        assert [e.kind for e in client_events(other.events())] == ["override", "release"]
     finally:
         other.close()
 

@@ -20,6 +20,7 @@ from orchestrator.api import Observer, RunOptions, load_plan, run_plan
 from orchestrator.errors import ConfigError, ObserverError
 from rtdb import RtdbError
 from tests.test_cli import component, rtcosim, write_ssd
+from tests.conftest import client_events
 
 
 def _system(tmp_path, test_fmus, name, *, h=0.001, stop=1.2):
@@ -88,7 +89,7 @@ def test_pause_step_resume_rtf_and_stop_from_a_client(tmp_path, test_fmus, worke
             proc.communicate()
     assert proc.returncode == 0, stderr
     assert "stopped by a client" in stdout
-    kinds = [e.kind for e in db.events()]
+    kinds = [e.kind for e in client_events(db.events())]
     assert kinds == ["pause", "step", "rtf", "resume", "stop"]
     steps = [e for e in db.events() if e.kind == "step"]
     assert steps[0].value == 5 and steps[0].name is None

@@ -263,7 +263,9 @@ function onEvents(events) {
   const tbody = $("#events-table tbody"); tbody.innerHTML = "";
   for (const e of events.slice().reverse().slice(0, 500))
     tbody.append(el("tr", {}, el("td", { text: e.tick }), el("td", { text: fmt(e.time) }), el("td", { text: e.kind }),
-      el("td", { text: e.name || "" }), el("td", { text: fmt(e.value) })));
+      el("td", { text: e.name || "" }),
+      // a missed deadline carries its turnaround in ns
+      el("td", { text: e.kind === "miss" ? `turnaround ${(e.value / 1e3).toFixed(1)} us` : fmt(e.value) })));
 }
 
 // ---- wiring ---------------------------------------------------------------------------------------
