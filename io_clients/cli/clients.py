@@ -180,7 +180,7 @@ def register(sub) -> None:
     p.add_argument("value")
     p = add("release", _cmd_release, "release an override")
     p.add_argument("name")
-    add("events", _cmd_events, "writes and overrides applied so far, with their ticks")
+    add("events", _cmd_events, "writes, overrides, commands and missed deadlines so far, with their ticks")
     add("stats", _cmd_stats, "tick turnaround and per-FMU step cost of a running system")
     add("pause", _control("pause"), "hold a running system at the next tick boundary")
     add("resume", _control("resume"), "go on after a pause")
