@@ -97,20 +97,26 @@ class CountingRecorder(Observer):
         pass
 
 
-def snapshot_client(name: str, stop: threading.Event, rate_hz: float = 100.0) -> dict:
-    """A client attached to the run's RTDB reading a consistent snapshot at ``rate_hz``."""
+def _attach_once_published(name: str, go_on):
+    """The run ``name``'s RTDB once it is published (tried every 10 ms while ``go_on()``);
+    None when ``go_on()`` turned false first."""
     from rtdb import attach
 
+    while go_on():
+        try:
+            return attach(name)
+        except Exception:  # noqa: BLE001 - not published yet
+            time.sleep(0.01)
+    return None
+
+
+def snapshot_client(name: str, stop: threading.Event, rate_hz: float = 100.0) -> dict:
+    """A client attached to the run's RTDB reading a consistent snapshot at ``rate_hz``."""
     seen = {"snapshots": 0}
 
     def body():
-        while not stop.is_set():
-            try:
-                db = attach(name)
-                break
-            except Exception:  # noqa: BLE001 - not published yet
-                time.sleep(0.01)
-        else:
+        db = _attach_once_published(name, lambda: not stop.is_set())
+        if db is None:
             return
         with db:
             nxt = time.monotonic()
@@ -231,19 +237,12 @@ def floor_beside(name: str, seconds: float, period_ns: int, spin_ns: int, layout
     """The floor beside the run ``name``: once it ticks, the empty loop on its CPUs at its
     priority, its releases half a period away from the run's, until shortly before the run
     ends. Returns a function that waits for it and gives its row (None: not measured)."""
-    from rtdb import attach
-
     out: dict = {}
 
     def body():
         give_up = time.monotonic() + 30.0
-        while time.monotonic() < give_up:
-            try:
-                db = attach(name)
-                break
-            except Exception:  # noqa: BLE001 - not published yet
-                time.sleep(0.01)
-        else:
+        db = _attach_once_published(name, lambda: time.monotonic() < give_up)
+        if db is None:
             return
         with db:
             while db.tick < 20 and time.monotonic() < give_up:  # ticking, past its start

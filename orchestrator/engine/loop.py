@@ -214,10 +214,6 @@ class TickLoop:
         n = int(self._lib.tl_take_misses(self._e, ticks, turns, cap, untold))
         return [(int(ticks[i]), int(turns[i])) for i in range(n)], int(untold[0])
 
-    def spin_margin_ns(self) -> int:
-        """The spin margin the paced loop uses now (adapted to its wake-ups), ns; -1: not paced."""
-        return int(self._lib.tl_spin_margin_ns(self._e))
-
     def set_publisher(self, f64_addr: int, i64_addr: int, n_f64: int, n_i64: int, seq_addr: int, tick_addr: int,
                       time_addr: int, forced_f64_addr: int | None = None, forced_i64_addr: int | None = None) -> None:
         """Publish each tick's snapshot into the RTDB (addresses inside its mapping): the

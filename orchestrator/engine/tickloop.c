@@ -36,13 +36,12 @@
 #include <sys/mman.h>
 #include <sys/prctl.h>
 #include <sys/syscall.h>
-
-#include "spin_adapt.h"
 #include <unistd.h>
 #include <errno.h>
 #include <time.h>
 
 #include "tickloop.h" /* every constant, shared struct and exported function */
+#include "spin_adapt.h" /* the adaptive spin margin, shared with benchmarks/pacer_floor.c */
 
 /* The TSC, for the per-step costs (see step_clock). */
 #if defined(__x86_64__) || defined(__i386__)
@@ -1148,7 +1147,7 @@ int64_t tl_run_rt(engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t *a
         int64_t release = wall_ns0 + (n - n0) * period_ns;
         /* sleep until shortly before the release, then spin the rest: wake-up latency on
          * a virtual machine is tens of microseconds, which a sleep alone would add to
-         * every turnaround. The margin adapts to the wake-ups measured (adapt_wake). */
+         * every turnaround. The margin adapts to the wake-ups measured (spin_adapt.h). */
         if (!busy) spin_sleep_before(&e->adapt, release, 0);
         int64_t clock;
         while ((clock = now_ns()) < release) {}
@@ -1193,8 +1192,6 @@ int32_t tl_take_misses(engine_t *e, int64_t *ticks, int64_t *turnaround_ns, int3
     e->miss_untold = 0;
     return n;
 }
-
-int64_t tl_spin_margin_ns(const engine_t *e) { return e->adapt.period ? e->adapt.margin : -1; }
 
 void tl_fail(const engine_t *e, int32_t *slave, int32_t *status, int64_t *tick, double *last_time) {
     *slave = e->fail_slave;

@@ -206,9 +206,6 @@ int64_t tl_run_rt(tl_engine_t *e, int64_t n_from, int64_t n_to, volatile int32_t
  * loop keeps TL_MISS_RING between calls, the rest it only counts). Returns how many. */
 #define TL_MISS_RING 256
 int32_t tl_take_misses(tl_engine_t *e, int64_t *ticks, int64_t *turnaround_ns, int32_t cap, int64_t *untold);
-/* The spin margin a paced loop of this engine (tl_run_rt or a paced tl_worker_run) uses
- * now, adapted to its measured wake-ups, in ns; -1 when it has not paced. */
-int64_t tl_spin_margin_ns(const tl_engine_t *e);
 void tl_fail(const tl_engine_t *e, int32_t *slave, int32_t *status, int64_t *tick, double *last_time);
 void tl_clear_fail(tl_engine_t *e);
 /* steps, last, max and total cost in ns */
