@@ -542,16 +542,21 @@ class RemoteSlave:
         except BaseException as exc:  # noqa: BLE001 - a callback must not raise into C
             return self._fail(exc, t)
 
+    def _agreed(self, slots, i: int, wire: int, n: int, vr_addr: int, what: str) -> tuple[int, int]:
+        """(offset, size) in the binary message of batch ``i`` of the layout agreed after the
+        first step; raises when this call (wire, count, value references) is not that batch."""
+        w, n_, addr, off, size = slots[i]
+        if w != wire or n_ != n or addr != vr_addr:
+            raise RemoteWorkerError(f"component '{self.name}': {what} batch {i} is not the agreed one")
+        return off, size
+
     def _setter(self, wire, vr_addr, n, val_addr) -> int:
         try:
             if self._stepped and not self._fast:
                 self._agree()
             if self._fast:
-                i = self._set_i
-                w, n_, addr, off, size = self._set_slots[i]
-                if w != wire or n_ != n or addr != vr_addr:
-                    raise RemoteWorkerError(f"component '{self.name}': input batch {i} is not the agreed one")
-                self._set_i = i + 1
+                off, size = self._agreed(self._set_slots, self._set_i, wire, n, vr_addr, "input")
+                self._set_i += 1
                 ctypes.memmove(self._req_addr + off, val_addr, size)
                 return 0
             ct = _wire_ctypes()[wire]
@@ -566,11 +571,8 @@ class RemoteSlave:
     def _getter(self, wire, vr_addr, n, out_addr) -> int:
         try:
             if self._fast:
-                i = self._get_i
-                w, n_, addr, off, size = self._get_slots[i]
-                if w != wire or n_ != n or addr != vr_addr:
-                    raise RemoteWorkerError(f"component '{self.name}': output batch {i} is not the agreed one")
-                self._get_i = i + 1
+                off, size = self._agreed(self._get_slots, self._get_i, wire, n, vr_addr, "output")
+                self._get_i += 1
                 ctypes.memmove(out_addr, self._rep_addr + off, size)
                 return 0
             vrs = list((c_uint32 * n).from_address(vr_addr)) if n else []
